@@ -1,0 +1,28 @@
+"""The one error type that user-facing entry points turn into a one-line message (SPEC Q1)."""
+
+
+class ConfigError(ValueError):
+    """A user-supplied value (config field, CLI argument, file) is missing or out of range.
+
+    The message names the field, the value given and what is allowed, in one line.
+    """
+
+
+def check_range(
+    field: str,
+    value: float,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    low_inclusive: bool = True,
+    high_inclusive: bool = True,
+) -> float:
+    """Return ``value`` if it lies in the interval, else raise :class:`ConfigError` naming ``field``."""
+    ok_low = low is None or (value >= low if low_inclusive else value > low)
+    ok_high = high is None or (value <= high if high_inclusive else value < high)
+    if value != value or not (ok_low and ok_high):  # value != value catches NaN
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        interval = f"{'[' if low_inclusive and low is not None else '('}{lo}, {hi}{']' if high_inclusive and high is not None else ')'}"
+        raise ConfigError(f"{field}={value!r} is out of range: allowed {interval}")
+    return value
