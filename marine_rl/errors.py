@@ -17,12 +17,11 @@ def check_range(
     low_inclusive: bool = True,
     high_inclusive: bool = True,
 ) -> float:
-    """Return ``value`` if it lies in the interval, else raise :class:`ConfigError` naming ``field``."""
+    """Return ``value`` if it lies in the interval, else raise :class:`ConfigError` naming it."""
     ok_low = low is None or (value >= low if low_inclusive else value > low)
     ok_high = high is None or (value <= high if high_inclusive else value < high)
     if value != value or not (ok_low and ok_high):  # value != value catches NaN
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        interval = f"{'[' if low_inclusive and low is not None else '('}{lo}, {hi}{']' if high_inclusive and high is not None else ')'}"
-        raise ConfigError(f"{field}={value!r} is out of range: allowed {interval}")
+        left = "(-inf" if low is None else f"{'[' if low_inclusive else '('}{low:g}"
+        right = "inf)" if high is None else f"{high:g}{']' if high_inclusive else ')'}"
+        raise ConfigError(f"{field}={value!r} is out of range: allowed {left}, {right}")
     return value
