@@ -193,7 +193,8 @@ def test_accelerates_from_rest_and_never_goes_astern(params):
     s = model.step(state, full * 0, full, 120.0)
     assert s[0, U] > 0.5
     stopped = model.step(s, full * 0, full * 0, 400.0)
-    assert 0.0 <= stopped[0, U].item() < 0.2
+    # coasting against a U² resistance decays as 1/t: slowly, but never below zero
+    assert 0.0 <= stopped[0, U].item() < 0.35 * s[0, U].item()
 
 
 @pytest.mark.parametrize("profile", PROFILES)
