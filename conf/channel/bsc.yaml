@@ -1,0 +1,3 @@
+# Binary symmetric channel: each message bit flips with probability p_e (SPEC C2).
+name: bsc
+p_e: 0.1
