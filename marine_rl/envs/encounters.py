@@ -1,0 +1,243 @@
+"""Encounter sampler of the "collision" scenario (SPEC §A2, paper §4.2 and Fig. 4b, d).
+
+Two ships start between the circles of radii R1 < R2 around the meeting point P (the origin),
+heading so that their straight-line courses pass P (within ``heading_jitter_deg``); goals lie
+beyond P along each course. The encounter type is drawn with the configured weights:
+
+- head-on: reciprocal courses (± ``head_on_jitter_deg``);
+- crossing: relative course ±[``crossing_course_min_deg``, ``crossing_course_max_deg``], both
+  signs, so ship 0 meets ship 1 from starboard (ship 0 gives way) and from port equally often;
+- overtaking: same course (± ``overtaking_course_jitter_deg``); the overtaken ship sails at a
+  fraction ρ of the cruise speed and starts at ρ·R of the overtaking ship's distance R, so both
+  reach P together and the faster ship comes up on the slower one from astern.
+
+Distances: with equal speeds, ships at R_a and R_b on courses meeting at P at relative course C
+pass at |R_a − R_b|·|cos(C/2)| when they sail straight. So that straight sailing collides in most
+episodes, R_b − R_a is drawn in ±``radius_jitter`` [m]; with probability ``bow_crossing_prob`` it
+is drawn over the whole ±(R2 − R1) instead, which yields the paper's bow-crossing cases
+(|R_a − R_b| > 23.7 m) and a continuous spread of |R_a − R_b| for experiment X9.
+
+Every random number comes from the ``torch.Generator`` passed in; no loop over samples.
+Config angles are in degrees (config edge); everything returned is SI (m, s, rad).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from tensordict import tensorclass
+from torch import Tensor
+
+from marine_rl.envs.colregs import Encounter, cpa, heading_vector, wrap_to_pi
+from marine_rl.errors import ConfigError, check_range
+
+#: Cruise speed of the ``usv7`` hull at its self-propulsion point (SPEC D6) [m/s].
+CRUISE_SPEED = 1.179
+
+
+@dataclass
+class EncounterConfig:
+    """Geometry of the encounter sampler (see module docstring); lengths [m], speeds [m/s]."""
+
+    r1: float = 45.0
+    r2: float = 90.0
+    weight_head_on: float = 1.0
+    weight_crossing: float = 1.0
+    weight_overtaking: float = 1.0
+    speed: float = CRUISE_SPEED
+    overtaken_speed_ratio_min: float = 0.55
+    overtaken_speed_ratio_max: float = 0.7
+    goal_distance: float = 30.0
+    radius_jitter: float = 4.0
+    bow_crossing_prob: float = 0.25
+    heading_jitter_deg: float = 1.0
+    head_on_jitter_deg: float = 3.0
+    crossing_course_min_deg: float = 45.0
+    crossing_course_max_deg: float = 135.0
+    overtaking_course_jitter_deg: float = 10.0
+
+    def validate(self) -> EncounterConfig:
+        """Raise :class:`ConfigError` naming the first bad field and its allowed range."""
+        check_range("r1", self.r1, 0.0, None, low_inclusive=False)
+        check_range("r2", self.r2, self.r1, None, low_inclusive=False)
+        weights = ("weight_head_on", "weight_crossing", "weight_overtaking")
+        for name in weights:
+            check_range(name, getattr(self, name), 0.0, None)
+        if sum(getattr(self, name) for name in weights) <= 0.0:
+            raise ConfigError(f"{', '.join(weights)} are all 0: allowed >= 0 with at least one > 0")
+        check_range("speed", self.speed, 0.0, None, low_inclusive=False)
+        check_range("goal_distance", self.goal_distance, 0.0, None)
+        check_range("radius_jitter", self.radius_jitter, 0.0, self.r2 - self.r1)
+        check_range("bow_crossing_prob", self.bow_crossing_prob, 0.0, 1.0)
+        check_range("heading_jitter_deg", self.heading_jitter_deg, 0.0, 5.0)
+        check_range("head_on_jitter_deg", self.head_on_jitter_deg, 0.0, 5.0)
+        check_range("crossing_course_min_deg", self.crossing_course_min_deg, 10.0, 170.0)
+        check_range(
+            "crossing_course_max_deg",
+            self.crossing_course_max_deg,
+            self.crossing_course_min_deg,
+            170.0,
+        )
+        check_range("overtaking_course_jitter_deg", self.overtaking_course_jitter_deg, 0.0, 20.0)
+        check_range(
+            "overtaken_speed_ratio_max",
+            self.overtaken_speed_ratio_max,
+            0.0,
+            1.0,
+            low_inclusive=False,
+            high_inclusive=False,
+        )
+        if self.weight_overtaking > 0.0:
+            # the overtaken ship starts at ρ·R + jitter ≥ R1 with R ≤ R2
+            check_range(
+                "overtaken_speed_ratio_min",
+                self.overtaken_speed_ratio_min,
+                (self.r1 + self.radius_jitter) / self.r2,
+                self.overtaken_speed_ratio_max,
+            )
+        return self
+
+
+@tensorclass
+class EncounterSample:
+    """One encounter per env; batch dims ``[...]``, ship dim of size 2. SI units.
+
+    position ``[..., 2, 2]`` [m], heading ``[..., 2]`` [rad], goal ``[..., 2, 2]`` [m], speed
+    ``[..., 2]`` nominal straight-line speed [m/s], rev_fraction ``[..., 2]`` speed / cruise speed
+    (revolution-limit fraction, assuming U ∝ n), meeting_point ``[..., 2]`` P [m] (the origin),
+    radius ``[..., 2]`` R_a, R_b = distance of each start from P [m], encounter ``[...]`` long
+    (:class:`~marine_rl.envs.colregs.Encounter` code).
+    """
+
+    position: Tensor
+    heading: Tensor
+    goal: Tensor
+    speed: Tensor
+    rev_fraction: Tensor
+    meeting_point: Tensor
+    radius: Tensor
+    encounter: Tensor
+
+
+def _uniform(
+    shape: tuple[int, ...],
+    low: Tensor | float,
+    high: Tensor | float,
+    generator: torch.Generator | None,
+    device: torch.device | str | None,
+    dtype: torch.dtype,
+) -> Tensor:
+    u = torch.rand(shape, generator=generator, device=device, dtype=dtype)
+    return low + (high - low) * u
+
+
+def sample_encounters(
+    cfg: EncounterConfig,
+    batch_shape: tuple[int, ...] | torch.Size | int,
+    generator: torch.Generator | None = None,
+    device: torch.device | str | None = None,
+    dtype: torch.dtype = torch.float32,
+) -> EncounterSample:
+    """Draw ``batch_shape`` two-ship encounters (module docstring). ``generator`` must live on
+    ``device``; the same generator state gives the same samples.
+    """
+    cfg.validate()
+    shape = (batch_shape,) if isinstance(batch_shape, int) else tuple(batch_shape)
+    ship_shape = (*shape, 2)
+
+    def uni(low: Tensor | float, high: Tensor | float, sh: tuple[int, ...] = shape) -> Tensor:
+        return _uniform(sh, low, high, generator, device, dtype)
+
+    # encounter type by inverse CDF over the three weights
+    w = torch.tensor(
+        [cfg.weight_head_on, cfg.weight_crossing, cfg.weight_overtaking],
+        dtype=torch.float64,
+    )
+    cdf = (w.cumsum(0) / w.sum())[:-1].to(device=device, dtype=dtype)
+    u_type = uni(0.0, 1.0)
+    encounter = int(Encounter.HEAD_ON) + (u_type.unsqueeze(-1) >= cdf).sum(-1)
+    head_on = encounter == int(Encounter.HEAD_ON)
+    overtaking = encounter == int(Encounter.OVERTAKING)
+
+    # relative course of ship 1's track with respect to ship 0's track
+    sign = torch.where(uni(0.0, 1.0) < 0.5, -1.0, 1.0)
+    jh = math.radians(cfg.head_on_jitter_deg)
+    c_head_on = math.pi + uni(-jh, jh)
+    c_crossing = sign * uni(
+        math.radians(cfg.crossing_course_min_deg), math.radians(cfg.crossing_course_max_deg)
+    )
+    jo = math.radians(cfg.overtaking_course_jitter_deg)
+    c_overtaking = uni(-jo, jo)
+    course_rel = torch.where(head_on, c_head_on, torch.where(overtaking, c_overtaking, c_crossing))
+    track0 = uni(-math.pi, math.pi)
+    track = torch.stack((track0, track0 + course_rel), dim=-1)  # direction of travel to P
+
+    # head-on / crossing: equal speeds, R_b − R_a = delta with both radii in [R1, R2]
+    span = cfg.r2 - cfg.r1
+    wide = uni(0.0, 1.0) < cfg.bow_crossing_prob
+    delta = torch.where(wide, uni(-span, span), uni(-cfg.radius_jitter, cfg.radius_jitter))
+    r_a = uni(cfg.r1 + (-delta).clamp(min=0.0), cfg.r2 - delta.clamp(min=0.0))
+    radius_equal = torch.stack((r_a, r_a + delta), dim=-1)
+
+    # overtaking: fast ship at R_f, slow ship at ρ·R_f + jitter, both in [R1, R2]
+    rho = uni(cfg.overtaken_speed_ratio_min, cfg.overtaken_speed_ratio_max)
+    jit = uni(-cfg.radius_jitter, cfg.radius_jitter)
+    r_fast = uni(torch.clamp((cfg.r1 - jit) / rho, min=cfg.r1), cfg.r2)
+    r_slow = torch.clamp(rho * r_fast + jit, max=cfg.r2)
+    ship0_fast = uni(0.0, 1.0) < 0.5
+    radius_ot = torch.where(
+        ship0_fast.unsqueeze(-1),
+        torch.stack((r_fast, r_slow), dim=-1),
+        torch.stack((r_slow, r_fast), dim=-1),
+    )
+    ones = torch.ones_like(rho)
+    ratio_ot = torch.where(
+        ship0_fast.unsqueeze(-1),
+        torch.stack((ones, rho), dim=-1),
+        torch.stack((rho, ones), dim=-1),
+    )
+
+    radius = torch.where(overtaking.unsqueeze(-1), radius_ot, radius_equal)
+    ratio = torch.where(overtaking.unsqueeze(-1), ratio_ot, torch.ones_like(ratio_ot))
+
+    eps = math.radians(cfg.heading_jitter_deg)
+    heading = wrap_to_pi(track + uni(-eps, eps, ship_shape))
+    meeting_point = torch.zeros((*shape, 2), device=device, dtype=dtype)
+    position = meeting_point.unsqueeze(-2) - radius.unsqueeze(-1) * heading_vector(track)
+    travel = radius + cfg.goal_distance * ratio
+    goal = position + travel.unsqueeze(-1) * heading_vector(heading)
+    return EncounterSample(
+        position=position,
+        heading=heading,
+        goal=goal,
+        speed=cfg.speed * ratio,
+        rev_fraction=ratio,
+        meeting_point=meeting_point,
+        radius=radius,
+        encounter=encounter,
+        batch_size=list(shape),
+    )
+
+
+def straight_line_min_distance(
+    sample: EncounterSample, duration_s: float, dt: float | None = None
+) -> Tensor:
+    """Closest approach [m] of the two ships sailing straight at their nominal speeds for
+    ``duration_s`` [s], shape ``[...]``. ``dt`` [s]: evaluate only at multiples of ``dt`` (as an
+    env sees it at its steps); None: exact continuous minimum over [0, duration_s].
+    """
+    vel = sample.speed.unsqueeze(-1) * heading_vector(sample.heading)
+    pos = sample.position
+    if dt is None:
+        _, tcpa = cpa(pos[..., 0, :], vel[..., 0, :], pos[..., 1, :], vel[..., 1, :])
+        t = tcpa.clamp(max=duration_s).unsqueeze(-1)
+        rel = (pos[..., 1, :] - pos[..., 0, :]) + (vel[..., 1, :] - vel[..., 0, :]) * t
+        return torch.linalg.vector_norm(rel, dim=-1)
+    n_steps = math.floor(duration_s / dt + 1e-9) + 1
+    t = torch.arange(n_steps, device=pos.device, dtype=pos.dtype) * dt  # [T]
+    rel0 = (pos[..., 1, :] - pos[..., 0, :]).unsqueeze(-2)  # [..., 1, 2]
+    vrel = (vel[..., 1, :] - vel[..., 0, :]).unsqueeze(-2)
+    rel = rel0 + vrel * t.unsqueeze(-1)  # [..., T, 2]
+    return torch.linalg.vector_norm(rel, dim=-1).amin(dim=-1)
