@@ -241,3 +241,53 @@ def straight_line_min_distance(
     vrel = (vel[..., 1, :] - vel[..., 0, :]).unsqueeze(-2)
     rel = rel0 + vrel * t.unsqueeze(-1)  # [..., T, 2]
     return torch.linalg.vector_norm(rel, dim=-1).amin(dim=-1)
+
+
+def sample_fleet(
+    cfg: EncounterConfig,
+    n_ships: int,
+    batch_shape: tuple[int, ...] | torch.Size | int,
+    generator: torch.Generator | None = None,
+    device: torch.device | str | None = None,
+    dtype: torch.dtype = torch.float32,
+) -> EncounterSample:
+    """``n_ships`` ≥ 2 ships converging on P; for two ships exactly :func:`sample_encounters`.
+
+    For more ships (SPEC A1, X11) each ship starts at a bearing φ_i = φ₀ + 2πi/N (± a third of
+    the spacing) from P, at a distance drawn around a common radius (± ``radius_jitter``) in
+    [R1, R2], heading for P; goals lie ``goal_distance`` beyond P. Encounter types then follow
+    from the geometry (the env classifies every pair); ``encounter`` is NONE here.
+    """
+    if n_ships == 2:
+        return sample_encounters(cfg, batch_shape, generator, device, dtype)
+    cfg.validate()
+    shape = (batch_shape,) if isinstance(batch_shape, int) else tuple(batch_shape)
+
+    def uni(low: float | Tensor, high: float | Tensor, sh: tuple[int, ...]) -> Tensor:
+        return _uniform(sh, low, high, generator, device, dtype)
+
+    spacing = 2 * math.pi / n_ships
+    index = torch.arange(n_ships, device=device, dtype=dtype)
+    phi = (
+        uni(-math.pi, math.pi, (*shape, 1))
+        + spacing * index
+        + uni(-spacing / 3, spacing / 3, (*shape, n_ships))
+    )
+    base = uni(cfg.r1 + cfg.radius_jitter, cfg.r2 - cfg.radius_jitter, (*shape, 1))
+    radius = base + uni(-cfg.radius_jitter, cfg.radius_jitter, (*shape, n_ships))
+    position = radius.unsqueeze(-1) * heading_vector(phi)
+    eps = math.radians(cfg.heading_jitter_deg)
+    heading = wrap_to_pi(phi + math.pi + uni(-eps, eps, (*shape, n_ships)))
+    goal = position + (radius + cfg.goal_distance).unsqueeze(-1) * heading_vector(heading)
+    ones = torch.ones((*shape, n_ships), device=device, dtype=dtype)
+    return EncounterSample(
+        position=position,
+        heading=heading,
+        goal=goal,
+        speed=cfg.speed * ones,
+        rev_fraction=ones,
+        meeting_point=torch.zeros((*shape, 2), device=device, dtype=dtype),
+        radius=radius,
+        encounter=torch.zeros(shape, dtype=torch.long, device=device),
+        batch_size=list(shape),
+    )

@@ -1,0 +1,294 @@
+"""Scenario "navigation": a speaker tells ships, by messages, which landmark to reach (SPEC §N).
+
+Groups (SPEC N3): ``"speaker"`` [num_envs, 1] and ``"ships"`` [num_envs, n_ships].
+
+- speaker observation: one-hot target colour of each ship, concatenated (N·M);
+  speaker action: the message, k values in [-1, 1].
+- ship observation (scaled to O(1)): u/U0, v/U0 (velocity in the ship frame), β/π, δ/δ_max,
+  r·L/U0, then per landmark the relative bearing θ_i/π (+ to starboard) and distance d_i/D_max,
+  then a one-hot ship index when N > 1; the received message is ``("ships", "message_in")``.
+  ship action: [n_cmd, δ_cmd] in [-1, 1] (revolutions 0…n_max, rudder ±δ_max).
+- reward, the same team value for every agent (SPEC N4): Σ_ships (r_goal if the ship has reached
+  its target — within ``goal_radius`` at the end of a step, latched — else λ_goal·distance).
+- episode: terminated when every ship has reached its target, truncated after ``max_steps``.
+
+Geometry (calibrated in docs/scenarios.md, SPEC N5): ships start side by side at the origin
+heading north (± ``heading_jitter_deg``) at ``start_speed``; landmarks lie in the forward sector
+±``sector_deg``/2 at ``landmark_distance`` [min, max] from the start, at least
+``min_separation`` apart (rejection sampling, batched).
+
+``("ships", "info")`` carries what metrics and rendering need (policies must not read it):
+position [m], heading [rad], distance to target [m], reached, wrong landmark reached first.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from tensordict import TensorDictBase
+from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
+
+from marine_rl.dynamics.mmg import DELTA, PSI, R, X, Y
+from marine_rl.envs.base import CRUISE_SPEED, ShipEnvBase, angle_feature, group, message_spec
+from marine_rl.envs.colregs import wrap_to_pi
+from marine_rl.errors import ConfigError, check_range
+
+_REJECTION_TRIES = 32
+
+
+@dataclass
+class NavigationConfig:
+    """Every constructor argument of :class:`ShipNavigationEnv` except the runtime ones."""
+
+    n_ships: int = 1
+    n_landmarks: int = 3
+    message_dim: int | None = None  # None: 2 for one ship, 2N otherwise (SPEC N2)
+    ship: str = "usv7"
+    control_dt: float = 3.0  # s
+    physics_dt: float = 0.25  # s
+    max_steps: int = 25
+    goal_radius: float = 10.0  # m
+    r_goal: float = 10.0
+    lambda_goal: float = -0.01  # per metre
+    start_speed: float = 0.6  # m/s
+    heading_jitter_deg: float = 10.0
+    sector_deg: float = 120.0
+    landmark_distance_min: float = 30.0  # m
+    landmark_distance_max: float = 50.0  # m
+    min_separation: float = 25.0  # m
+    ship_spacing: float = 15.0  # m, between ships at the start
+
+    def validate(self) -> NavigationConfig:
+        """Raise :class:`ConfigError` naming the first bad field and its allowed range."""
+        check_range("n_ships", self.n_ships, 1, None)
+        check_range("n_landmarks", self.n_landmarks, 1, None)
+        if self.message_dim is not None:
+            check_range("message_dim", self.message_dim, 1, None)
+        check_range("max_steps", self.max_steps, 1, None)
+        check_range("goal_radius", self.goal_radius, 0.0, None, low_inclusive=False)
+        check_range("lambda_goal", self.lambda_goal, None, 0.0)
+        check_range("start_speed", self.start_speed, 0.0, 3.0)
+        check_range("heading_jitter_deg", self.heading_jitter_deg, 0.0, 180.0)
+        check_range("sector_deg", self.sector_deg, 0.0, 360.0, low_inclusive=False)
+        check_range("landmark_distance_min", self.landmark_distance_min, 0.0, None)
+        check_range(
+            "landmark_distance_max",
+            self.landmark_distance_max,
+            self.landmark_distance_min,
+            None,
+            low_inclusive=False,
+        )
+        check_range("min_separation", self.min_separation, 0.0, None)
+        check_range("ship_spacing", self.ship_spacing, 0.0, None)
+        for name in ("n_ships", "n_landmarks", "max_steps"):
+            if not isinstance(getattr(self, name), int):
+                raise ConfigError(f"{name}={getattr(self, name)!r} must be an integer")
+        return self
+
+    @property
+    def k(self) -> int:
+        """Message length."""
+        if self.message_dim is not None:
+            return int(self.message_dim)
+        return 2 if self.n_ships == 1 else 2 * self.n_ships
+
+
+class ShipNavigationEnv(ShipEnvBase):
+    """Batched cooperative navigation with a speaker and ``n_ships`` ships (module docstring)."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        n_ships: int = 1,
+        n_landmarks: int = 3,
+        message_dim: int | None = None,
+        *,
+        binary_messages: bool = False,
+        device: str | torch.device = "cpu",
+        dtype: torch.dtype = torch.float32,
+        seed: int | None = None,
+        **options,
+    ):
+        cfg = NavigationConfig(
+            n_ships=n_ships, n_landmarks=n_landmarks, message_dim=message_dim, **options
+        ).validate()
+        self.cfg = cfg
+        super().__init__(
+            num_envs=num_envs,
+            n_ships=cfg.n_ships,
+            ship=cfg.ship,
+            control_dt=cfg.control_dt,
+            physics_dt=cfg.physics_dt,
+            max_steps=cfg.max_steps,
+            device=device,
+            dtype=dtype,
+            seed=seed,
+        )
+        self.n_landmarks = cfg.n_landmarks
+        self.message_dim = cfg.k
+        self.binary_messages = bool(binary_messages)
+        self._distance_scale = cfg.landmark_distance_max
+        B, n, M, k = self.num_envs, self.n_ships, self.n_landmarks, self.message_dim
+        self.landmarks = self._zeros(B, M, 2)
+        self.target = torch.zeros(B, n, dtype=torch.long, device=self.device)
+        self.reached = torch.zeros(B, n, dtype=torch.bool, device=self.device)
+        self.wrong_first = torch.zeros(B, n, dtype=torch.bool, device=self.device)
+        self.message_in = self._zeros(B, n, k)
+        self.group_sizes = {"speaker": 1, "ships": n}
+        self._make_specs()
+
+    # ---- specs --------------------------------------------------------------------------------
+    @property
+    def ship_obs_dim(self) -> int:
+        return 5 + 2 * self.n_landmarks + (self.n_ships if self.n_ships > 1 else 0)
+
+    def _make_specs(self) -> None:
+        B, n, M, k = self.num_envs, self.n_ships, self.n_landmarks, self.message_dim
+        dev, dt = self.device, self.dtype
+        sp_shape, sh_shape = (B, 1), (B, n)
+        info = Composite(
+            position=Unbounded((B, n, 2), device=dev, dtype=dt),
+            heading=Unbounded((B, n), device=dev, dtype=dt),
+            distance=Unbounded((B, n), device=dev, dtype=dt),
+            reached=Categorical(2, (B, n), dtype=torch.bool, device=dev),
+            wrong_landmark_first=Categorical(2, (B, n), dtype=torch.bool, device=dev),
+            shape=sh_shape,
+        )
+        state_dim = M * n + n * self.ship_obs_dim
+        self.observation_spec = Composite(
+            speaker=group(
+                sp_shape,
+                observation=Binary(n=n * M, shape=(B, 1, n * M), device=dev, dtype=dt),
+            ),
+            ships=group(
+                sh_shape,
+                observation=Unbounded((B, n, self.ship_obs_dim), device=dev, dtype=dt),
+                message_in=message_spec((B, n, k), self.binary_messages, dev, dt),
+                info=info,
+            ),
+            state=Unbounded((B, state_dim), device=dev, dtype=dt),
+            shape=(B,),
+            device=dev,
+        )
+        self.action_spec = Composite(
+            speaker=group(
+                sp_shape, action=Bounded(-1.0, 1.0, shape=(B, 1, k), device=dev, dtype=dt)
+            ),
+            ships=group(sh_shape, action=self._physical_action_spec(n)),
+            shape=(B,),
+            device=dev,
+        )
+        self.reward_spec = Composite(
+            speaker=group(sp_shape, reward=Unbounded((B, 1, 1), device=dev, dtype=dt)),
+            ships=group(sh_shape, reward=Unbounded((B, n, 1), device=dev, dtype=dt)),
+            shape=(B,),
+            device=dev,
+        )
+        self.done_spec = self._done_specs()
+
+    # ---- episodes -----------------------------------------------------------------------------
+    def _sample_landmarks(self) -> torch.Tensor:
+        """Landmarks ``[B, M, 2]`` in the forward sector, pairwise ≥ ``min_separation`` apart."""
+        cfg, B, M, T = self.cfg, self.num_envs, self.n_landmarks, _REJECTION_TRIES
+        half = math.radians(cfg.sector_deg) / 2
+        bearing = (self._rand(B, T, M) * 2 - 1) * half
+        lo, hi = cfg.landmark_distance_min, cfg.landmark_distance_max
+        dist = torch.sqrt(lo**2 + (hi**2 - lo**2) * self._rand(B, T, M))  # uniform in area
+        pts = torch.stack((dist * torch.cos(bearing), dist * torch.sin(bearing)), dim=-1)
+        gaps = torch.cdist(pts, pts) + torch.eye(M, device=self.device, dtype=self.dtype) * 1e9
+        ok = gaps.flatten(-2).amin(-1) >= cfg.min_separation  # [B, T]
+        first = torch.where(ok.any(-1), ok.float().argmax(-1), T - 1)
+        return pts[torch.arange(B, device=self.device), first]
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = self._reset_mask(tensordict)
+        cfg, B, n = self.cfg, self.num_envs, self.n_ships
+        m3 = mask.view(B, 1, 1)
+        self.landmarks = torch.where(m3, self._sample_landmarks(), self.landmarks)
+        target = torch.randint(self.n_landmarks, (B, n), generator=self.rng, device=self.device)
+        self.target = torch.where(mask.view(B, 1), target, self.target)
+        offsets = (
+            torch.arange(n, device=self.device, dtype=self.dtype) - (n - 1) / 2
+        ) * cfg.ship_spacing
+        position = torch.stack((torch.zeros_like(offsets), offsets), dim=-1).expand(B, n, 2)
+        heading = (self._rand(B, n) * 2 - 1) * math.radians(cfg.heading_jitter_deg)
+        speed = torch.full((B, n), cfg.start_speed, dtype=self.dtype, device=self.device)
+        self._start_ships(mask, position, heading, speed)
+        self.reached = self.reached & ~mask.view(B, 1)
+        self.wrong_first = self.wrong_first & ~mask.view(B, 1)
+        self.message_in = torch.where(m3, 0.0, self.message_in)
+        self.step_count = torch.where(mask, 0, self.step_count)
+        no = torch.zeros(B, dtype=torch.bool, device=self.device)
+        return self._td({**self._observe(), **self._done_td(no, no)}, self.group_sizes)
+
+    def _landmark_geometry(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Relative bearing [rad] and distance [m] of every landmark from every ship, [B, n, M]."""
+        s = self.ship_state
+        rel = self.landmarks.unsqueeze(1) - s[..., None, X : Y + 1]  # [B, n, M, 2]
+        dist = torch.linalg.vector_norm(rel, dim=-1)
+        bearing = wrap_to_pi(torch.atan2(rel[..., 1], rel[..., 0]) - s[..., PSI, None])
+        return bearing, dist
+
+    def _observe(self) -> dict:
+        B, n, M = self.num_envs, self.n_ships, self.n_landmarks
+        s = self.ship_state
+        u, v, beta = self._speed_features()
+        bearing, dist = self._landmark_geometry()
+        feats = [
+            u.unsqueeze(-1),
+            v.unsqueeze(-1),
+            angle_feature(beta).unsqueeze(-1),
+            (s[..., DELTA] / self.params.delta_max).unsqueeze(-1),
+            (s[..., R] * self.params.L / CRUISE_SPEED).unsqueeze(-1),
+            angle_feature(bearing),
+            dist / self._distance_scale,
+        ]
+        if n > 1:
+            feats.append(torch.eye(n, device=self.device, dtype=self.dtype).expand(B, n, n))
+        ship_obs = torch.cat(feats, dim=-1)
+        speaker_obs = F.one_hot(self.target, M).to(self.dtype).reshape(B, 1, n * M)
+        target_dist = dist.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
+        return {
+            "speaker": {"observation": speaker_obs},
+            "ships": {
+                "observation": ship_obs,
+                "message_in": self.message_in,
+                "info": {
+                    "position": s[..., X : Y + 1],
+                    "heading": s[..., PSI],
+                    "distance": target_dist,
+                    "reached": self.reached,
+                    "wrong_landmark_first": self.wrong_first,
+                },
+            },
+            "state": torch.cat((speaker_obs.reshape(B, -1), ship_obs.reshape(B, -1)), dim=-1),
+        }
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        B, n = self.num_envs, self.n_ships
+        message = self._checked(tensordict, ("speaker", "action"))
+        ship_action = self._checked(tensordict, ("ships", "action"))
+        delta_cmd, n_cmd = self._commands(ship_action)
+        self._advance_ships(delta_cmd, n_cmd)
+        self.step_count = self.step_count + 1
+
+        sent = message.clamp(-1.0, 1.0).expand(B, n, self.message_dim)
+        self.message_in = (sent > 0).to(self.dtype) if self.binary_messages else sent
+        _, dist = self._landmark_geometry()
+        within = dist < self.cfg.goal_radius  # [B, n, M]
+        on_target = within.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
+        wrong = within.any(-1) & ~on_target
+        self.wrong_first = self.wrong_first | (wrong & ~self.reached)
+        self.reached = self.reached | on_target
+        target_dist = dist.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
+        per_ship = torch.where(self.reached, self.cfg.r_goal, self.cfg.lambda_goal * target_dist)
+        team = per_ship.sum(-1, keepdim=True)  # [B, 1]
+        terminated = self.reached.all(-1)
+        truncated = self.step_count >= self.max_steps
+        out = self._observe()
+        out["speaker"]["reward"] = team.unsqueeze(-1)
+        out["ships"]["reward"] = team.unsqueeze(-1).expand(B, n, 1)
+        return self._td({**out, **self._done_td(terminated, truncated)}, self.group_sizes)
