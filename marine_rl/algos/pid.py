@@ -18,6 +18,7 @@ policy is stateless.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDictBase
@@ -26,6 +27,7 @@ from tensordict.nn import TensorDictModuleBase
 from marine_rl.envs.base import CRUISE_SPEED
 from marine_rl.envs.collision import ShipCollisionEnv
 from marine_rl.envs.navigation import ShipNavigationEnv
+from marine_rl.errors import check_range
 
 # Ship observation layout indices (see the env modules).
 _NAV_YAW_RATE, _NAV_BEARINGS = 4, 5
@@ -117,3 +119,40 @@ class PIDPolicy(TensorDictModuleBase):
             message = obs.new_zeros(*obs.shape[:-1], self.msg_dim)
             tensordict.set(("ships", "action"), torch.cat((physical, message), dim=-1))
         return tensordict
+
+
+@dataclass
+class PIDConfig:
+    """PID gains (``conf/algo/pid.yaml``): rudder [rad] per rad of heading error, per rad/s."""
+
+    name: str = "pid"
+    kp: float = 2.0
+    ki: float = 0.0
+    kd: float = 8.0
+
+    def validate(self) -> PIDConfig:
+        for field_name in ("kp", "ki", "kd"):
+            check_range(f"algo.{field_name}", getattr(self, field_name), 0.0, None)
+        return self
+
+
+class PIDAlgorithm:
+    """The PID baseline behind the algorithm interface: nothing to train."""
+
+    on_policy = False
+    trainable = False
+
+    def __init__(self, cfg: PIDConfig, env, scenario: str, total_frames: int, device="cpu"):
+        cfg.validate()
+        self.policy = PIDPolicy(env.base_env, kp=cfg.kp, ki=cfg.ki, kd=cfg.kd)
+        self.explore_policy = self.policy
+        self.frames = 0
+
+    def update(self, batch) -> dict[str, float]:
+        return {}
+
+    def state_dict(self) -> dict:
+        return {"frames": self.frames}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.frames = state["frames"]

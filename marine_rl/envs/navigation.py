@@ -37,6 +37,7 @@ from marine_rl.envs.colregs import wrap_to_pi
 from marine_rl.errors import ConfigError, check_range
 
 _REJECTION_TRIES = 32
+_REJECTION_ROUNDS = 64  # 2048 candidates per env: default geometry accepts 8.5% of them
 
 
 @dataclass
@@ -191,17 +192,34 @@ class ShipNavigationEnv(ShipEnvBase):
 
     # ---- episodes -----------------------------------------------------------------------------
     def _sample_landmarks(self) -> torch.Tensor:
-        """Landmarks ``[B, M, 2]`` in the forward sector, pairwise ≥ ``min_separation`` apart."""
-        cfg, B, M, T = self.cfg, self.num_envs, self.n_landmarks, _REJECTION_TRIES
+        """Landmarks ``[B, M, 2]`` in the forward sector, pairwise ≥ ``min_separation`` apart.
+
+        Batched rejection sampling, ``_REJECTION_TRIES`` candidates per env and round; envs with
+        no valid candidate are drawn again (bounded rounds, then a ConfigError: infeasible).
+        """
+        cfg, M, T = self.cfg, self.n_landmarks, _REJECTION_TRIES
         half = math.radians(cfg.sector_deg) / 2
-        bearing = (self._rand(B, T, M) * 2 - 1) * half
         lo, hi = cfg.landmark_distance_min, cfg.landmark_distance_max
-        dist = torch.sqrt(lo**2 + (hi**2 - lo**2) * self._rand(B, T, M))  # uniform in area
-        pts = torch.stack((dist * torch.cos(bearing), dist * torch.sin(bearing)), dim=-1)
-        gaps = torch.cdist(pts, pts) + torch.eye(M, device=self.device, dtype=self.dtype) * 1e9
-        ok = gaps.flatten(-2).amin(-1) >= cfg.min_separation  # [B, T]
-        first = torch.where(ok.any(-1), ok.float().argmax(-1), T - 1)
-        return pts[torch.arange(B, device=self.device), first]
+        out = self._zeros(self.num_envs, M, 2)
+        todo = torch.arange(self.num_envs, device=self.device)
+        for _ in range(_REJECTION_ROUNDS):
+            B = todo.numel()
+            bearing = (self._rand(B, T, M) * 2 - 1) * half
+            dist = torch.sqrt(lo**2 + (hi**2 - lo**2) * self._rand(B, T, M))  # uniform in area
+            pts = torch.stack((dist * torch.cos(bearing), dist * torch.sin(bearing)), dim=-1)
+            eye = torch.eye(M, device=self.device, dtype=self.dtype)
+            gaps = torch.cdist(pts, pts) + eye * 1e9
+            ok = gaps.flatten(-2).amin(-1) >= cfg.min_separation  # [B, T]
+            good = ok.any(-1)
+            first = ok.float().argmax(-1)
+            out[todo[good]] = pts[good, first[good]]
+            todo = todo[~good]
+            if todo.numel() == 0:
+                return out
+        raise ConfigError(
+            f"min_separation={cfg.min_separation!r}: no placement of {M} landmarks that far apart "
+            f"found in the sector; lower it or widen sector_deg / landmark_distance_*"
+        )
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = self._reset_mask(tensordict)

@@ -1,0 +1,20 @@
+# IDDPG ("DDPG" in the paper, SPEC L2): MADDPG with each critic on its own observation and action.
+name: iddpg
+actor_hidden: null
+critic_hidden: null
+lr_actor: null
+lr_critic: null
+batch_size: null
+gamma: 0.95
+tau: 0.01
+buffer_size: 1000000
+updates_per_batch: null
+warmup_frames: 0
+share_params: true
+ou_sigma: 0.3
+ou_theta: 0.15
+noise_init: 1.0
+noise_end: 0.1
+noise_anneal_frames: null
+grad_clip: 1.0
+action_penalty: 0.001

@@ -1,0 +1,165 @@
+"""Actors and critics for ship groups, as TensorDict modules (SPEC L1, L2, C3).
+
+- :func:`make_actor`: per-group deterministic actor on the group's own ``observation`` and
+  ``message_in``, output in [-1, 1]; with ``binary_message_dims`` the last dims are bits drawn by
+  a straight-through 2-way Gumbel-softmax (:class:`GumbelMessageHead`).
+- :class:`JointCritic`: Q(all groups' observations, received messages and actions) — the
+  centralised MADDPG critic across heterogeneous groups, which TorchRL does not provide.
+- :func:`make_critic`: that critic (``centralised=True``) or an independent per-agent
+  Q(own observation, own action) for IDDPG.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.envs.utils import ExplorationType, exploration_type
+from torchrl.modules import MultiAgentMLP
+
+
+def mlp(in_dim: int, out_dim: int, hidden: Sequence[int]) -> nn.Sequential:
+    """ReLU MLP ``in_dim → hidden… → out_dim`` (linear output)."""
+    layers: list[nn.Module] = []
+    for width in hidden:
+        layers += [nn.Linear(in_dim, width), nn.ReLU()]
+        in_dim = width
+    layers.append(nn.Linear(in_dim, out_dim))
+    return nn.Sequential(*layers)
+
+
+class _Concat(nn.Module):
+    def forward(self, *tensors: torch.Tensor) -> torch.Tensor:
+        return torch.cat(tensors, dim=-1)
+
+
+class GumbelMessageHead(nn.Module):
+    """Map ``[..., d + 2b]`` pre-activations to ``[..., d + b]`` actions in [-1, 1].
+
+    The first d values go through tanh; each of the b message bits has two logits and is drawn by
+    a 2-way Gumbel-softmax with temperature ``tau``. Without gradients (collection, targets) the
+    bit is hard, ±1 (the env reads > 0 as 1); with gradients (the actor update) it is the relaxed
+    value 2·p(1) − 1, so the critic sees a differentiable message (SPEC C3). Under
+    ``ExplorationType.DETERMINISTIC`` the bit is the argmax, without Gumbel noise.
+    """
+
+    def __init__(self, physical_dims: int, message_bits: int, tau: float = 1.0):
+        super().__init__()
+        self.d, self.b, self.tau = physical_dims, message_bits, tau
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        physical = torch.tanh(x[..., : self.d])
+        logits = x[..., self.d :].unflatten(-1, (self.b, 2))
+        if exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE):
+            p1 = (logits[..., 1] > logits[..., 0]).to(x.dtype)
+        else:
+            gumbel = -torch.log(-torch.log(torch.rand_like(logits).clamp(1e-10, 1.0)))
+            soft = torch.softmax((logits + gumbel) / self.tau, dim=-1)[..., 1]
+            p1 = soft if torch.is_grad_enabled() else (soft > 0.5).to(x.dtype)
+        return torch.cat((physical, 2.0 * p1 - 1.0), dim=-1)
+
+
+class _Tanh(nn.Module):
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(x)
+
+
+def make_actor(
+    group: str,
+    obs_dim: int,
+    message_dim: int,
+    action_dim: int,
+    n_agents: int,
+    hidden: Sequence[int],
+    *,
+    share_params: bool = True,
+    binary_message_dims: int = 0,
+) -> TensorDictSequential:
+    """Deterministic actor ``(group, observation|message_in) → (group, action)``.
+
+    ``message_dim`` is the size of ``message_in`` (0: the group hears nothing). The network is
+    shared by the agents of the group (``share_params``) or one per agent (vmapped).
+    """
+    in_keys = [(group, "observation")] + ([(group, "message_in")] if message_dim else [])
+    out_dim = action_dim + binary_message_dims  # a bit needs two logits
+    net = MultiAgentMLP(
+        obs_dim + message_dim,
+        out_dim,
+        n_agents,
+        centralized=False,
+        share_params=share_params,
+        num_cells=list(hidden),
+        activation_class=nn.ReLU,
+    )
+    head = (
+        GumbelMessageHead(action_dim - binary_message_dims, binary_message_dims)
+        if binary_message_dims
+        else _Tanh()
+    )
+    return TensorDictSequential(
+        TensorDictModule(_Concat(), in_keys=in_keys, out_keys=[(group, "actor_input")]),
+        TensorDictModule(
+            nn.Sequential(net, head), in_keys=[(group, "actor_input")], out_keys=[(group, "action")]
+        ),
+        selected_out_keys=[(group, "action")],
+    )
+
+
+class JointCritic(nn.Module):
+    """Q_g over every group's flattened (observation, message_in, action): ``[..., n_g, 1]``.
+
+    Inputs come in the order of ``in_keys`` as ``[..., n_h, d]`` tensors; all agents of group g
+    share the team value (their rewards are the team reward), so one head is expanded over them.
+    """
+
+    def __init__(self, in_dim: int, hidden: Sequence[int], n_agents: int):
+        super().__init__()
+        self.net = mlp(in_dim, 1, hidden)
+        self.n_agents = n_agents
+
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        flat = torch.cat([x.flatten(-2) for x in inputs], dim=-1)
+        q = self.net(flat).unsqueeze(-2)
+        return q.expand(*q.shape[:-2], self.n_agents, 1)
+
+
+def make_critic(
+    group: str,
+    groups: dict[str, dict[str, int]],
+    hidden: Sequence[int],
+    *,
+    centralised: bool = True,
+) -> TensorDictModule | TensorDictSequential:
+    """Q-value module writing ``(group, "state_action_value")``.
+
+    ``groups``: per group ``{"n": agents, "obs": dim, "message": dim, "action": dim}``.
+    Centralised (MADDPG): reads every group's inputs. Independent (IDDPG): each agent's own.
+    """
+    out = [(group, "state_action_value")]
+    if centralised:
+        keys, dim = [], 0
+        for name, g in groups.items():
+            keys.append((name, "observation"))
+            keys += [(name, "message_in")] if g["message"] else []
+            keys.append((name, "action"))
+            dim += g["n"] * (g["obs"] + g["message"] + g["action"])
+        return TensorDictModule(JointCritic(dim, hidden, groups[group]["n"]), keys, out)
+    g = groups[group]
+    keys = [(group, "observation")] + ([(group, "message_in")] if g["message"] else [])
+    keys.append((group, "action"))
+    net = MultiAgentMLP(
+        g["obs"] + g["message"] + g["action"],
+        1,
+        g["n"],
+        centralized=False,
+        share_params=True,
+        num_cells=list(hidden),
+        activation_class=nn.ReLU,
+    )
+    return TensorDictSequential(
+        TensorDictModule(_Concat(), in_keys=keys, out_keys=[(group, "critic_input")]),
+        TensorDictModule(net, in_keys=[(group, "critic_input")], out_keys=out),
+        selected_out_keys=out,
+    )

@@ -1,0 +1,1 @@
+"""Analysis: statistics, message analysis and plots."""

@@ -1,0 +1,260 @@
+"""A PettingZoo ``ParallelEnv`` view of one ship env (SPEC E2), for users of other frameworks.
+
+:class:`ShipParallelEnv` builds the TorchRL env of a scenario with ``num_envs=1`` and talks numpy
+and gymnasium spaces (float32 :class:`~gymnasium.spaces.Box`) to the outside:
+
+- agents: ``speaker_0`` (navigation only), then ``ship_0``, ``ship_1``, …
+- observations: the speaker sees ``("speaker", "observation")`` (one-hot target colour per ship);
+  ship ``i`` sees the concatenation ``[observation, message_in]`` of its row of
+  ``("ships", "observation")`` and ``("ships", "message_in")`` (own features first, then the
+  received message), so ``obs[:obs_dim]`` is the env's ship observation and the rest the message.
+- actions: ``Box(-1, 1)``: the speaker's message (k values); a navigation ship's
+  ``[n_cmd, δ_cmd]``; a collision ship's ``[n_cmd, δ_cmd, message (k values)]``.
+- rewards: the team reward, the same for every agent (SPEC N4, A4); terminations and truncations
+  are the env's root flags, shared by all agents, so every agent leaves ``agents`` at the same
+  step and ``agents`` is empty once the episode is over (call :meth:`reset`).
+- infos: per ship, the entries of ``("ships", "info")`` as numpy (position, heading, distance,
+  reached, …); ``{}`` for the speaker.
+- :meth:`state`: the root ``"state"`` (for centralised critics), with ``state_space``.
+
+Seeding: ``reset(seed=s)`` calls ``env.set_seed(s)`` before resetting, so the same seed and the
+same actions give the same episode; ``reset()`` continues the env's random stream. An optional
+``channel`` (a :mod:`marine_rl.comm` transform) is appended to the env; the received messages
+then follow that channel (a BSC makes the speaker's / ships' messages bits).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+import torch
+from gymnasium.spaces import Box
+from pettingzoo import ParallelEnv
+from tensordict import TensorDictBase
+from torchrl.data import Binary, Bounded, TensorSpec
+from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.envs.transforms import Transform
+
+from marine_rl.envs.collision import ShipCollisionEnv
+from marine_rl.envs.navigation import ShipNavigationEnv
+
+SCENARIOS: dict[str, type] = {"navigation": ShipNavigationEnv, "collision": ShipCollisionEnv}
+
+
+def _bounds(spec: TensorSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Elementwise (low, high) of a spec, as float32 arrays of its shape."""
+    shape = tuple(spec.shape)
+    if isinstance(spec, Bounded):
+        low = spec.space.low.expand(shape).detach().cpu().numpy()
+        high = spec.space.high.expand(shape).detach().cpu().numpy()
+        return low.astype(np.float32), high.astype(np.float32)
+    if isinstance(spec, Binary):
+        return np.zeros(shape, np.float32), np.ones(shape, np.float32)
+    return np.full(shape, -np.inf, np.float32), np.full(shape, np.inf, np.float32)
+
+
+def _numpy(value: torch.Tensor) -> np.ndarray | np.generic:
+    array = value.detach().cpu().numpy()
+    if array.dtype == np.float64:
+        array = array.astype(np.float32)
+    return array[()] if array.ndim == 0 else array
+
+
+class ShipParallelEnv(ParallelEnv):
+    """PettingZoo parallel view of ``ShipNavigationEnv`` / ``ShipCollisionEnv`` (module docstring).
+
+    Args:
+        scenario: ``"navigation"`` or ``"collision"``.
+        render_mode: ``None`` or ``"rgb_array"`` (:meth:`render` returns an ``[H, W, 3]`` uint8
+            top view of the episode so far, drawn by :mod:`marine_rl.envs.render`).
+        channel: optional channel transform appended to the env (default: perfect channel).
+        **kwargs: passed to the env constructor (``n_ships``, ``seed``, ``max_steps``, …);
+            ``num_envs`` is always 1.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "marine_rl_ships_v0",
+        "render_modes": ["rgb_array"],
+        "is_parallelizable": True,
+        "render_fps": 4,
+    }
+
+    def __init__(
+        self,
+        scenario: str = "navigation",
+        *,
+        render_mode: str | None = None,
+        channel: Transform | None = None,
+        **kwargs: Any,
+    ):
+        if scenario not in SCENARIOS:
+            raise ValueError(f"scenario={scenario!r} is unknown: choose one of {list(SCENARIOS)}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode={render_mode!r}: choose None or 'rgb_array'")
+        if "num_envs" in kwargs and kwargs.pop("num_envs") != 1:
+            raise ValueError("num_envs: ShipParallelEnv is a view of one env, num_envs must be 1")
+        if channel is not None:
+            kwargs.setdefault("binary_messages", bool(getattr(channel, "binary", False)))
+        self.scenario = scenario
+        self.render_mode = render_mode
+        base: EnvBase = SCENARIOS[scenario](num_envs=1, **kwargs)
+        self.base_env = base
+        self.env: EnvBase = base if channel is None else TransformedEnv(base, channel)
+        self.metadata = {**type(self).metadata, "name": f"marine_rl_ships_{scenario}_v0"}
+
+        self.n_ships = base.n_ships
+        self.has_speaker = scenario == "navigation"
+        ships = [f"ship_{i}" for i in range(self.n_ships)]
+        self.possible_agents: list[str] = (["speaker_0"] if self.has_speaker else []) + ships
+        self.agents: list[str] = []
+        self._build_spaces()
+        self._td: TensorDictBase | None = None
+        self._frames: list[TensorDictBase] = []
+
+    # ---- spaces -------------------------------------------------------------------------------
+    def _build_spaces(self) -> None:
+        obs_spec, act_spec = self.env.observation_spec, self.env.action_spec
+        self.observation_spaces: dict[str, Box] = {}
+        self.action_spaces: dict[str, Box] = {}
+        if self.has_speaker:
+            low, high = _bounds(obs_spec["speaker", "observation"])
+            self.observation_spaces["speaker_0"] = Box(low[0, 0], high[0, 0], dtype=np.float32)
+            low, high = _bounds(act_spec["speaker", "action"])
+            self.action_spaces["speaker_0"] = Box(low[0, 0], high[0, 0], dtype=np.float32)
+        obs_low, obs_high = _bounds(obs_spec["ships", "observation"])
+        msg_low, msg_high = _bounds(obs_spec["ships", "message_in"])
+        act_low, act_high = _bounds(act_spec["ships", "action"])
+        self.ship_obs_dim = obs_low.shape[-1]
+        for i in range(self.n_ships):
+            self.observation_spaces[f"ship_{i}"] = Box(
+                np.concatenate((obs_low[0, i], msg_low[0, i])),
+                np.concatenate((obs_high[0, i], msg_high[0, i])),
+                dtype=np.float32,
+            )
+            self.action_spaces[f"ship_{i}"] = Box(act_low[0, i], act_high[0, i], dtype=np.float32)
+        low, high = _bounds(obs_spec["state"])
+        self.state_space = Box(low[0], high[0], dtype=np.float32)
+
+    def observation_space(self, agent: str) -> Box:
+        """The agent's observation space (the same object at every call)."""
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> Box:
+        """The agent's action space (the same object at every call)."""
+        return self.action_spaces[agent]
+
+    # ---- conversion ---------------------------------------------------------------------------
+    def _observations(self, td: TensorDictBase) -> dict[str, np.ndarray]:
+        out = {}
+        if self.has_speaker:
+            out["speaker_0"] = _numpy(td.get(("speaker", "observation"))[0, 0]).astype(np.float32)
+        ship_obs = torch.cat(
+            (td.get(("ships", "observation"))[0], td.get(("ships", "message_in"))[0]), dim=-1
+        )
+        ship_obs = ship_obs.detach().cpu().numpy().astype(np.float32)
+        for i in range(self.n_ships):
+            out[f"ship_{i}"] = ship_obs[i]
+        return out
+
+    def _infos(self, td: TensorDictBase) -> dict[str, dict[str, Any]]:
+        info = td.get(("ships", "info"))[0]
+        out: dict[str, dict[str, Any]] = {"speaker_0": {}} if self.has_speaker else {}
+        for i in range(self.n_ships):
+            out[f"ship_{i}"] = {key: _numpy(value) for key, value in info[i].items()}
+        return out
+
+    def _actions(self, actions: dict[str, Any]) -> TensorDictBase:
+        missing = [a for a in self.agents if a not in actions]
+        unknown = [a for a in actions if a not in self.agents]
+        if missing or unknown:
+            raise ValueError(
+                f"actions must name every live agent {self.agents}: "
+                f"missing {missing}, unknown {unknown}"
+            )
+        td = self._td.clone()
+        spec = self.env.action_spec
+        dev, dtype = self.base_env.device, self.base_env.dtype
+
+        def tensor(agent: str) -> torch.Tensor:
+            shape = self.action_spaces[agent].shape
+            value = np.asarray(actions[agent], dtype=np.float32)
+            if value.shape != shape:
+                raise ValueError(f"action of {agent} has shape {value.shape}, expected {shape}")
+            return torch.as_tensor(value, dtype=dtype, device=dev)
+
+        if self.has_speaker:
+            td.set(
+                ("speaker", "action"), tensor("speaker_0").reshape(spec["speaker", "action"].shape)
+            )
+        ships = torch.stack([tensor(f"ship_{i}") for i in range(self.n_ships)])
+        td.set(("ships", "action"), ships.reshape(spec["ships", "action"].shape))
+        return td
+
+    def _frame(self, td: TensorDictBase) -> TensorDictBase:
+        """What :meth:`render` needs of a state (kept only when rendering)."""
+        keys = [("ships", "observation"), ("ships", "info"), ("speaker", "observation")]
+        return td.select(*keys, strict=False).clone()
+
+    # ---- PettingZoo API -----------------------------------------------------------------------
+    def reset(
+        self, seed: int | None = None, options: dict | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        """Start an episode; ``seed`` seeds the torch env first (same seed → same episode)."""
+        if seed is not None:
+            self.env.set_seed(int(seed))
+            for i, agent in enumerate(self.possible_agents):
+                self.action_spaces[agent].seed(int(seed) + i)
+        self._td = self.env.reset()
+        self._frames = [self._frame(self._td)]
+        self.agents = list(self.possible_agents)
+        return self._observations(self._td), self._infos(self._td)
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        """One control step of every agent; returns per-agent dicts
+        (observations, rewards, terminations, truncations, infos)."""
+        if self._td is None or not self.agents:
+            raise RuntimeError("the episode is over (or never started): call reset() first")
+        td = self.env.step(self._actions(actions))
+        nxt = td.get("next")
+        self._td = nxt
+        if self.render_mode is not None:
+            self._frames.append(self._frame(nxt))
+        team = float(nxt.get(("ships", "reward"))[0, 0, 0])
+        terminated = bool(nxt.get("terminated").any())
+        truncated = bool(nxt.get("truncated").any()) and not terminated
+        agents = list(self.agents)
+        rewards = dict.fromkeys(agents, team)
+        terminations = dict.fromkeys(agents, terminated)
+        truncations = dict.fromkeys(agents, truncated)
+        observations = self._observations(nxt)
+        infos = self._infos(nxt)
+        if terminated or truncated:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        """The global state (root ``"state"`` of the env) as float32."""
+        if self._td is None:
+            raise RuntimeError("call reset() before state()")
+        return self._td.get("state")[0].detach().cpu().numpy().astype(np.float32)
+
+    def render(self) -> np.ndarray | None:
+        """``rgb_array``: an ``[H, W, 3]`` uint8 top view of the episode so far."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called with render_mode=None: nothing is drawn")
+            return None
+        if self._td is None:
+            raise RuntimeError("call reset() before render()")
+        from marine_rl.envs import render
+
+        frames = torch.stack(self._frames, dim=1)  # [1, T+1]: states only, no "next"
+        extras = render.env_extras(self.base_env)
+        return render.render_rgb(frames, self.scenario, params=self.base_env.params, **extras)
+
+    def close(self) -> None:
+        """Release the env."""
+        self._frames = []
+        self._td = None
+        self.agents = []
