@@ -47,8 +47,8 @@ from tensordict import TensorDictBase
 from marine_rl.dynamics.params import ShipParams
 
 SCENARIOS = ("navigation", "collision")
-SHIP_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
-LANDMARK_COLORS = ("tab:red", "tab:green", "tab:purple", "gold", "tab:cyan", "tab:pink", "gray")
+SHIP_COLORS = ("tab:blue", "tab:orange", "tab:brown", "tab:gray", "navy", "olive")
+LANDMARK_COLORS = ("tab:red", "tab:green", "tab:purple", "gold", "tab:cyan", "tab:pink", "lime")
 ENCOUNTER_NAMES = ("none", "head-on", "crossing", "overtaking")
 
 # Ship observation layouts (see the env modules): u/U0 and v/U0 (ship frame), δ/δ_max.
@@ -455,13 +455,13 @@ def _style(ax: Axes, ep: Episode) -> None:
     ax.grid(True, lw=0.4, alpha=0.5)
 
 
-def _new_figure(size: float, dpi: int) -> Figure:
-    fig = Figure(figsize=(size, size), dpi=dpi, layout="tight")
+def _new_figure(size: float, dpi: int, aspect: float = 1.0) -> Figure:
+    fig = Figure(figsize=(size * aspect, size), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
 
 
-def _hull_frames(ep: Episode, every: int | None, spacing_L: float = 1.6) -> list[int]:
+def _hull_frames(ep: Episode, every: int | None, spacing_L: float = 1.3) -> list[int]:
     """Frames that get a hull: every ``every`` steps, by default so that consecutive hulls of
     the median ship step lie about ``spacing_L`` ship lengths apart; the last frame always."""
     last = ep.n_frames - 1
@@ -488,9 +488,11 @@ def draw_episode(
     arrow_seconds: float = 8.0,
     control_dt: float | None = None,
     inset: bool = True,
+    zoom: Axes | None = None,
 ) -> Axes:
-    """Draw the whole episode ``ep`` on ``ax`` (the static top view); in collision, the ship
-    domains at the closest approach, and with ``inset`` a zoom on it."""
+    """Draw the whole episode ``ep`` on ``ax`` (the static top view). In collision the ship
+    domains are drawn at the closest approach, with a zoom on it on ``zoom`` when given, else
+    (``inset``) in an inset in the emptiest corner of ``ax``."""
     _draw_background(ax, ep)
     for i in range(ep.n_ships):
         track = ep.position[:, i]
@@ -509,7 +511,10 @@ def draw_episode(
     _style(ax, ep)
     ax.set_title(_title(ep, control_dt), fontsize=10)
     corners = _free_corners(ax, ep)
-    if closest is not None and inset:
+    if closest is not None and zoom is not None:
+        draw_closest_approach(zoom, ep, closest, arrow_seconds)
+        ax.indicate_inset_zoom(zoom, edgecolor="gray", alpha=0.6)
+    elif closest is not None and inset:
         _closest_inset(ax, ep, closest, corners.pop(0), arrow_seconds)
     ax.legend(loc=corners[0], fontsize=7, framealpha=0.8)
     return ax
@@ -543,37 +548,61 @@ def _free_corners(ax: Axes, ep: Episode, size: float = 0.38) -> list[str]:
     return sorted(_CORNERS, key=lambda name: crowd(_CORNERS[name]))
 
 
+def draw_closest_approach(
+    zoom: Axes,
+    ep: Episode,
+    closest: tuple[int, int, int, float],
+    arrow_seconds: float = 8.0,
+    ticks: bool = True,
+) -> Axes:
+    """A zoom on the closest approach on ``zoom``: the two ships at that step (and faintly one
+    step before), their ship domains and the distance between them."""
+    f, i, j, d = closest
+    for k in range(ep.n_ships):
+        track = ep.position[:, k]
+        zoom.plot(track[:, 1], track[:, 0], color=_ship_color(k), lw=1.0, zorder=3)
+    for k in (i, j):
+        if f > 0:
+            _draw_ship(zoom, ep, f - 1, k, alpha=0.3, arrow_seconds=0.0)
+        _draw_ship(zoom, ep, f, k, arrow_seconds=arrow_seconds / 4)
+    _draw_domains(zoom, ep, f, [i, j])
+    (xi, yi), (xj, yj) = ep.position[f, i], ep.position[f, j]
+    zoom.plot([yi, yj], [xi, xj], color="black", lw=0.8, ls="--", zorder=6)
+    half = max(1.5 * ep.L, 0.5 * d + ep.L)
+    zoom.set_xlim((yi + yj) / 2 - half, (yi + yj) / 2 + half)
+    zoom.set_ylim((xi + xj) / 2 - half, (xi + xj) / 2 + half)
+    zoom.set_aspect("equal")
+    zoom.set_facecolor("white")
+    if ticks:
+        zoom.tick_params(labelsize=7)
+        zoom.set_xlabel("y (east) [m]", fontsize=8)
+        zoom.grid(True, lw=0.4, alpha=0.5)
+    else:
+        zoom.set_xticks([])
+        zoom.set_yticks([])
+    zoom.set_title(
+        f"closest approach: {d:.1f} m at step {f}\nship domains r = L/2 = {0.5 * ep.L:.1f} m",
+        fontsize=8 if ticks else 7,
+        pad=3,
+    )
+    return zoom
+
+
 def _closest_inset(
     ax: Axes,
     ep: Episode,
     closest: tuple[int, int, int, float],
     corner: str,
     arrow_seconds: float,
-    size: float = 0.36,
+    size: float = 0.34,
 ) -> Axes:
-    """A zoom on the closest approach: both ships, their domains and the distance."""
-    f, i, j, d = closest
+    """:func:`draw_closest_approach` in an inset at ``corner`` of ``ax``."""
     cx, cy = _CORNERS[corner]
-    pad = 0.015
-    box = [pad if cx == 0 else 1 - size - pad, pad if cy == 0 else 1 - size - pad, size, size]
-    inset = ax.inset_axes(box)
-    for k in range(ep.n_ships):
-        track = ep.position[:, k]
-        inset.plot(track[:, 1], track[:, 0], color=_ship_color(k), lw=1.0, zorder=3)
-    for k in (i, j):
-        if f > 0:
-            _draw_ship(inset, ep, f - 1, k, alpha=0.3, arrow_seconds=0.0)
-        _draw_ship(inset, ep, f, k, arrow_seconds=arrow_seconds / 4)
-    _draw_domains(inset, ep, f, [i, j])
-    (xi, yi), (xj, yj) = ep.position[f, i], ep.position[f, j]
-    inset.plot([yi, yj], [xi, xj], color="black", lw=0.8, ls="--", zorder=6)
-    half = max(1.5 * ep.L, 0.5 * d + ep.L)
-    inset.set_xlim((yi + yj) / 2 - half, (yi + yj) / 2 + half)
-    inset.set_ylim((xi + xj) / 2 - half, (xi + xj) / 2 + half)
-    inset.set_aspect("equal")
-    inset.tick_params(labelsize=6, length=2, pad=1)
-    inset.set_title(f"closest {d:.1f} m, step {f}", fontsize=7, pad=2)
-    inset.set_facecolor("white")
+    pad = 0.02
+    x0 = pad if cx == 0 else 1 - size - pad
+    y0 = pad if cy == 0 else 1 - size - pad - 0.06  # room for the inset's title
+    inset = ax.inset_axes([x0, y0, size, size])
+    draw_closest_approach(inset, ep, closest, arrow_seconds, ticks=False)
     ax.indicate_inset_zoom(inset, edgecolor="gray", alpha=0.6)
     return inset
 
@@ -613,13 +642,25 @@ def plot_episode(
         goal_radius=goal_radius,
         params=params,
     )
+    zoom = None
     if ax is None:
-        fig = _new_figure(size, dpi)
-        ax = fig.add_subplot()
+        side = inset and scenario == "collision" and ep.n_ships > 1
+        fig = _new_figure(size, dpi, aspect=1.5 if side else 1.0)
+        if side:  # the zoom on the closest approach in a panel of its own
+            grid = fig.add_gridspec(1, 2, width_ratios=(2.1, 1.0))
+            ax, zoom = fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
+        else:
+            ax = fig.add_subplot()
     else:
         fig = ax.figure
     draw_episode(
-        ax, ep, every=every, arrow_seconds=arrow_seconds, control_dt=control_dt, inset=inset
+        ax,
+        ep,
+        every=every,
+        arrow_seconds=arrow_seconds,
+        control_dt=control_dt,
+        inset=inset,
+        zoom=zoom,
     )
     if path is not None:
         fig.savefig(path, dpi=dpi)
