@@ -13,8 +13,9 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from marine_rl.comm.channels import ChannelConfig
-from marine_rl.envs.factory import CONF_DIR, SCENARIOS, scenario_config
+from marine_rl.envs.factory import SCENARIOS, scenario_config
 from marine_rl.errors import ConfigError, check_range
+from marine_rl.paths import CONF_DIR
 
 #: Per scenario: training frames (env steps) and parallel envs that finish on a 2-core CPU within
 #: the budget stated in docs/training.md.

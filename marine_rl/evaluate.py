@@ -22,7 +22,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from marine_rl.checkpoint import CHECKPOINT_NAME, load_checkpoint
+from marine_rl.checkpoint import load_checkpoint
 from marine_rl.envs.factory import load_conf
 from marine_rl.errors import ConfigError
 from marine_rl.metrics import episode_metrics, summarize
@@ -138,4 +138,4 @@ if __name__ == "__main__":
     sys.exit(main())
 
 
-__all__ = ["CHECKPOINT_NAME", "evaluate_policy", "main"]
+__all__ = ["evaluate_policy", "main"]

@@ -20,22 +20,17 @@ import time
 from pathlib import Path
 from typing import Any
 
-import torch
-import yaml
-from tqdm import tqdm
-
-from marine_rl.algos import ALGOS, make_algo
-from marine_rl.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
-from marine_rl.config import RunConfig, build_run_config, scenario_choices
-from marine_rl.envs.factory import CONF_DIR
 from marine_rl.errors import ConfigError
-from marine_rl.evaluate import evaluate_policy
+from marine_rl.paths import CONF_DIR
+
+# Heavy imports (torch, torchrl) live inside the functions so that a bad command line is
+# answered at once, before any of them load.
 
 GROUPS = ("scenario", "algo", "channel", "experiment")
 
 
 # ---- building ---------------------------------------------------------------------------------
-def _make_env(run: RunConfig, num_envs: int, seed: int):
+def _make_env(run, num_envs: int, seed: int):
     if run.scenario_name == "mpe_speaker_listener":
         from marine_rl.envs.mpe import make_mpe_env
 
@@ -47,6 +42,9 @@ def _make_env(run: RunConfig, num_envs: int, seed: int):
 
 def build_components(raw: dict[str, Any], eval_episodes: int | None = None):
     """(run config, training env, evaluation env, algorithm) from a composed config dict."""
+    from marine_rl.algos import make_algo
+    from marine_rl.config import build_run_config
+
     run = build_run_config(raw)
     exp = run.experiment
     env = _make_env(run, exp.num_envs, run.seed)
@@ -57,6 +55,8 @@ def build_components(raw: dict[str, Any], eval_episodes: int | None = None):
 
 # ---- checkpoint contents ----------------------------------------------------------------------
 def _rng_state(env) -> dict[str, Any]:
+    import torch
+
     return {
         "torch": torch.get_rng_state(),
         "env": env.base_env.rng.get_state(),
@@ -65,6 +65,8 @@ def _rng_state(env) -> dict[str, Any]:
 
 
 def _set_rng_state(env, state: dict[str, Any]) -> None:
+    import torch
+
     torch.set_rng_state(state["torch"])
     env.base_env.rng.set_state(state["env"])
     env.transform.load_state_dict(state["transforms"])
@@ -99,7 +101,7 @@ class _Logger:
             if value is not None and math.isfinite(value):
                 self.tb.log_scalar(name, float(value), step=step)
 
-    def histogram(self, name: str, values: torch.Tensor, step: int) -> None:
+    def histogram(self, name: str, values, step: int) -> None:
         if values.numel():
             self.tb.experiment.add_histogram(name, values.detach().float().cpu(), global_step=step)
 
@@ -129,7 +131,7 @@ def _batch_stats(batch, scenario: str) -> dict[str, float]:
     return out
 
 
-def _message_values(batch) -> torch.Tensor | None:
+def _message_values(batch):
     keys = [k for k in batch.keys(True, True) if isinstance(k, tuple) and k[-1] == "message_sent"]
     return batch.get(keys[0]) if keys else None
 
@@ -169,6 +171,12 @@ def _check_writable(run_dir: Path) -> None:
 
 def train(raw: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     """Train (or resume) the run described by ``raw`` in ``run_dir``; return the final eval."""
+    import torch
+    import yaml
+
+    from marine_rl.checkpoint import CHECKPOINT_NAME, load_checkpoint
+    from marine_rl.evaluate import evaluate_policy
+
     run, env, eval_env, algo = build_components(raw)
     exp = run.experiment
     torch.set_num_threads(exp.threads)
@@ -212,6 +220,10 @@ def train(raw: dict[str, Any], run_dir: Path) -> dict[str, Any]:
 
 def _loop(run, env, eval_env, algo, logger, run_dir, counters, resume) -> dict[str, Any]:
     from torchrl.collectors import Collector
+    from tqdm import tqdm
+
+    from marine_rl.checkpoint import CHECKPOINT_NAME, save_checkpoint
+    from marine_rl.evaluate import evaluate_policy
 
     exp = run.experiment
     frames_per_batch = exp.num_envs * env.base_env.max_steps
@@ -361,4 +373,4 @@ if __name__ == "__main__":
     main()
 
 
-__all__ = ["ALGOS", "build_components", "check_overrides", "main", "scenario_choices", "train"]
+__all__ = ["build_components", "check_overrides", "main", "train"]

@@ -17,6 +17,7 @@ updates them.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
 
@@ -46,9 +47,11 @@ class MADDPGLoss(LossModule):
         self.groups = list(actors)
         self.gamma = float(gamma)
         self.action_penalty = float(action_penalty)
-        for g in self.groups:
-            self.convert_to_functional(actors[g], f"actor_{g}", create_target_params=True)
-            self.convert_to_functional(critics[g], f"critic_{g}", create_target_params=True)
+        with warnings.catch_warnings():  # per-group names cannot be class annotations
+            warnings.filterwarnings("ignore", message="The name .* wasn't part of the annotations")
+            for g in self.groups:
+                self.convert_to_functional(actors[g], f"actor_{g}", create_target_params=True)
+                self.convert_to_functional(critics[g], f"critic_{g}", create_target_params=True)
 
     def _module(self, kind: str, group: str) -> TensorDictModuleBase:
         return getattr(self, f"{kind}_{group}")
@@ -302,7 +305,7 @@ class MADDPG:
             self.optim_actor.step()
             self.target_updater.step()
             for key, v in out.items():
-                sums[key] = sums.get(key, 0.0) + float(v)
+                sums[key] = sums.get(key, 0.0) + float(v.detach())
         return {k: v / self.cfg.updates_per_batch for k, v in sums.items()}
 
     def state_dict(self) -> dict:

@@ -17,8 +17,9 @@ from typing import Any
 import yaml
 
 from marine_rl.errors import ConfigError, check_range
+from marine_rl.paths import CONF_DIR
 
-SHIP_CONF_DIR = Path(__file__).resolve().parents[2] / "conf" / "ship"
+SHIP_CONF_DIR = CONF_DIR / "ship"
 
 _INF = math.inf
 # field -> (low, high, low_inclusive, high_inclusive); fields not listed may take any finite value.

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import fields
-from pathlib import Path
 from typing import Any
 
 import torch
@@ -20,8 +19,7 @@ from marine_rl.comm.channels import ChannelConfig, make_channel
 from marine_rl.envs.collision import CollisionConfig, ShipCollisionEnv
 from marine_rl.envs.navigation import NavigationConfig, ShipNavigationEnv
 from marine_rl.errors import ConfigError
-
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+from marine_rl.paths import CONF_DIR
 
 #: name -> (env class, config schema, default channel)
 SCENARIOS: dict[str, tuple[type, type, str]] = {
