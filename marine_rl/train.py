@@ -45,8 +45,11 @@ def build_components(raw: dict[str, Any], eval_episodes: int | None = None):
     from marine_rl.algos import make_algo
     from marine_rl.config import build_run_config
 
+    import torch
+
     run = build_run_config(raw)
     exp = run.experiment
+    torch.manual_seed(run.seed)  # network initialisation
     env = _make_env(run, exp.num_envs, run.seed)
     eval_env = _make_env(run, eval_episodes or exp.eval_episodes, exp.eval_seed + run.seed)
     algo = make_algo(run.algo, env, run.scenario_name, exp.frames, run.device)
@@ -76,15 +79,14 @@ def _buffer_state(algo) -> dict | None:
     buffer = getattr(algo, "buffer", None)
     if buffer is None or len(buffer) == 0:
         return None
-    return buffer.storage[: len(buffer)].to_dict()
+    return {"size": len(buffer), "data": buffer.storage[: len(buffer)].to_dict()}
 
 
 def _load_buffer(algo, state: dict | None) -> None:
     from tensordict import TensorDict
 
     if state is not None:
-        data = TensorDict.from_dict(state)
-        algo.buffer.extend(data)
+        algo.buffer.extend(TensorDict.from_dict(state["data"], batch_size=[state["size"]]))
 
 
 # ---- logging ----------------------------------------------------------------------------------
@@ -192,7 +194,6 @@ def train(raw: dict[str, Any], run_dir: Path) -> dict[str, Any]:
                 )
     _check_writable(run_dir)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(run.to_dict(), sort_keys=False))
-    torch.manual_seed(run.seed)
     counters = {"frames": 0, "iterations": 0, "last_eval": 0, "last_checkpoint": 0}
     if resume is not None:
         algo.load_state_dict(resume["algo"])
