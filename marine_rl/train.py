@@ -42,10 +42,10 @@ def _make_env(run, num_envs: int, seed: int):
 
 def build_components(raw: dict[str, Any], eval_episodes: int | None = None):
     """(run config, training env, evaluation env, algorithm) from a composed config dict."""
+    import torch
+
     from marine_rl.algos import make_algo
     from marine_rl.config import build_run_config
-
-    import torch
 
     run = build_run_config(raw)
     exp = run.experiment

@@ -1,4 +1,4 @@
-"""Training entry point: smoke runs, TensorBoard, checkpoints and resume, bad input (SPEC L5–L8, Q1–Q3)."""
+"""Training entry point: smoke runs, TensorBoard, checkpoints, resume, bad input (SPEC L5–L8, Q)."""
 
 import glob
 import json
@@ -138,14 +138,17 @@ def test_sigterm_leaves_a_checkpoint_and_resume_matches_an_uninterrupted_run(tmp
     [
         (["scenario=collision", "+algo=maddpg"], "write +scenario=collision"),
         (["+scenario=collision", "+algo=madpg"], "algo='madpg' is unknown: choose one of"),
-        (["+scenario=collision", "+algo=maddpg", "+channel=bsc", "channel.p_e=2"],
-         "channel.p_e=2"),
+        (["+scenario=collision", "+algo=maddpg", "+channel=bsc", "channel.p_e=2"], "channel.p_e=2"),
         (["+scenario=navigation"], "no algorithm: add +algo=<name>"),
         (["+algo=maddpg"], "no scenario: add +scenario=<name>"),
-        (["+scenario=collision", "+algo=maddpg", "experiment.frames=-5"],
-         "experiment.frames=-5 is out of range"),
-        (["+scenario=collision", "+algo=maddpg", "experiment.output_dir=/proc/forbidden"],
-         "is not writable"),
+        (
+            ["+scenario=collision", "+algo=maddpg", "experiment.frames=-5"],
+            "experiment.frames=-5 is out of range",
+        ),
+        (
+            ["+scenario=collision", "+algo=maddpg", "experiment.output_dir=/proc/forbidden"],
+            "is not writable",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_trains_nothing(tmp_path, args, needle):
@@ -161,8 +164,13 @@ def test_bad_input_is_one_line_and_trains_nothing(tmp_path, args, needle):
 def test_a_checkpoint_from_another_scenario_is_refused(tmp_path):
     train(raw_config("navigation", "maddpg"), tmp_path)
     before = (tmp_path / "checkpoint.pt").read_bytes()
-    proc = _cli("+scenario=collision", "+algo=maddpg", f"experiment.output_dir={tmp_path}",
-                "experiment.progress=false", cwd=tmp_path)
+    proc = _cli(
+        "+scenario=collision",
+        "+algo=maddpg",
+        f"experiment.output_dir={tmp_path}",
+        "experiment.progress=false",
+        cwd=tmp_path,
+    )
     _, err = proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert "is from scenario 'navigation', this run is 'collision'" in err
@@ -173,16 +181,36 @@ def test_a_checkpoint_from_another_scenario_is_refused(tmp_path):
 def test_evaluate_cli_prints_json_and_takes_a_channel_override(tmp_path):
     train(raw_config("collision", "maddpg", channel="perfect"), tmp_path)
     out = subprocess.run(
-        [sys.executable, "-m", "marine_rl.evaluate", str(tmp_path), "episodes=24", "+channel=awgn",
-         "channel.snr_db=5"],
-        capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "marine_rl.evaluate",
+            str(tmp_path),
+            "episodes=24",
+            "+channel=awgn",
+            "channel.snr_db=5",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout.strip().splitlines()[-1])
-    for key in ("success_rate", "success_ci95", "steps_to_goal_mean", "episodes", "collision_rate",
-                "colregs_compliance_rate", "success_by_encounter"):
+    for key in (
+        "success_rate",
+        "success_ci95",
+        "steps_to_goal_mean",
+        "episodes",
+        "collision_rate",
+        "colregs_compliance_rate",
+        "success_by_encounter",
+    ):
         assert key in result
     assert result["episodes"] == 24 and result["channel"] == "awgn"
-    bad = subprocess.run([sys.executable, "-m", "marine_rl.evaluate", str(tmp_path / "nope")],
-                         capture_output=True, text=True, timeout=60)
+    bad = subprocess.run(
+        [sys.executable, "-m", "marine_rl.evaluate", str(tmp_path / "nope")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert bad.returncode != 0 and len(bad.stderr.strip().splitlines()) == 1
