@@ -12,7 +12,7 @@ experiment:
   final_eval_episodes: 1000
   eval_seed: 10000        # evaluation seeds are eval_seed + seed (held out from training seeds)
   checkpoint_interval: 50000
-  threads: 2
+  threads: 1              # torch threads; 1 is fastest for these small networks on CPU
   progress: true
   output_dir: null        # null = Hydra's run dir
 hydra:

@@ -37,7 +37,7 @@ class ExperimentConfig:
     final_eval_episodes: int = 1000  # episodes of the final evaluation (eval.json)
     eval_seed: int = 10_000  # held-out seeds: eval_seed + seed
     checkpoint_interval: int = 50_000  # frames between checkpoints
-    threads: int = 2  # torch CPU threads
+    threads: int = 1  # torch CPU threads (1 is fastest for these small networks)
     progress: bool = True  # progress bar on the terminal
     output_dir: str | None = None  # None: Hydra's run dir
 
