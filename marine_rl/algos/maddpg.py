@@ -158,7 +158,9 @@ class MADDPGConfig:
         return replace(self, **values)
 
 
-#: Paper Table 1 network sizes, learning rates and batch sizes per scenario; updates per batch ours.
+#: Paper Table 1 network sizes, learning rates and batch sizes per scenario. Updates per batch
+#: (the paper does not give them) are ours: on navigation 64 reached 99.5% evaluation success at
+#: 120k frames where 32 plateaued near 71% (docs/training.md).
 SCENARIO_DEFAULTS: dict[str, dict] = {
     "navigation": {
         "actor_hidden": [64, 64, 64],
@@ -166,7 +168,7 @@ SCENARIO_DEFAULTS: dict[str, dict] = {
         "lr_actor": 2e-3,
         "lr_critic": 1e-2,
         "batch_size": 1024,
-        "updates_per_batch": 32,
+        "updates_per_batch": 64,
     },
     "collision": {
         "actor_hidden": [256, 256],
@@ -174,7 +176,7 @@ SCENARIO_DEFAULTS: dict[str, dict] = {
         "lr_actor": 5e-4,
         "lr_critic": 1e-3,
         "batch_size": 512,
-        "updates_per_batch": 32,
+        "updates_per_batch": 64,
     },
 }
 
