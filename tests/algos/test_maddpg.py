@@ -1,0 +1,150 @@
+"""MADDPGLoss across heterogeneous groups, the Gumbel message head, learning (SPEC L1, L2, C3)."""
+
+import pytest
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from marine_rl.algos.maddpg import MADDPG, MADDPGConfig, group_dims
+from marine_rl.algos.networks import GumbelMessageHead
+from marine_rl.envs.factory import load_conf, make_env
+from marine_rl.train import train
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(previous)
+
+
+def _batch(env, steps=6):
+    torch.manual_seed(0)
+    return env.rollout(steps, break_when_any_done=False).reshape(-1)
+
+
+def _algo(name="maddpg", scenario="navigation", channel="perfect"):
+    torch.manual_seed(0)
+    env = make_env(scenario, channel, num_envs=8, seed=0)
+    return MADDPG(MADDPGConfig(name=name), env, scenario, total_frames=1000), env
+
+
+def test_group_dims_read_from_specs():
+    _, env = _algo()
+    dims = group_dims(env)
+    assert dims["speaker"] == {"n": 1, "obs": 3, "message": 0, "action": 2}
+    assert dims["ships"] == {"n": 1, "obs": 11, "message": 2, "action": 2}
+
+
+def test_centralised_critic_sees_the_other_groups_action_and_iddpg_does_not():
+    for name, expect in (("maddpg", True), ("iddpg", False)):
+        algo, env = _algo(name)
+        td = _batch(env)
+        td[("speaker", "action")].requires_grad_(True)
+        q = algo.loss.critic_ships(td.copy())[("ships", "state_action_value")]
+        (grad,) = torch.autograd.grad(q.sum(), td[("speaker", "action")], allow_unused=True)
+        sees = grad is not None and bool(grad.abs().sum() > 0)
+        assert sees == expect, name
+
+
+def test_targets_use_target_networks_of_every_group():
+    algo, env = _algo()
+    td = _batch(env)
+    before = algo.loss(td)
+    # moving the online speaker actor changes the actor losses but not the TD targets, which
+    # are built with the target speaker actor at s'
+    with torch.no_grad():
+        for p in algo.loss.actor_speaker_params.values(True, True):
+            p.add_(torch.randn_like(p))
+    after = algo.loss(td)
+    for g in ("speaker", "ships"):
+        torch.testing.assert_close(before[f"target_{g}"], after[f"target_{g}"])
+    assert not torch.allclose(before["loss_actor_speaker"], after["loss_actor_speaker"])
+    # a soft update moves the target speaker actor, and with it the targets
+    algo.target_updater.step()
+    moved = algo.loss(td)
+    assert not torch.allclose(moved["target_ships"], before["target_ships"])
+
+
+def test_update_changes_actors_and_keeps_losses_finite():
+    algo, env = _algo(scenario="collision", channel="awgn")
+    algo.cfg.batch_size = 32
+    algo.buffer._batch_size = 32
+    params = [p.detach().clone() for p in algo.actor_params]
+    with torch.no_grad():
+        batch = env.rollout(10, algo.explore_policy, break_when_any_done=False)
+    logs = algo.update(batch)
+    assert logs and all(torch.isfinite(torch.tensor(v)) for v in logs.values())
+    assert any(not torch.equal(a, b) for a, b in zip(params, algo.actor_params, strict=True))
+
+
+def test_gumbel_head_is_hard_in_the_env_relaxed_in_the_critic_and_argmax_when_deterministic():
+    torch.manual_seed(0)
+    head = GumbelMessageHead(physical_dims=2, message_bits=3)
+    x = torch.randn(1000, 2 + 6, requires_grad=True)
+    with torch.no_grad():
+        hard = head(x)
+    assert set(hard[:, 2:].unique().tolist()) <= {-1.0, 1.0}
+    soft = head(x)
+    assert ((soft[:, 2:] > -1) & (soft[:, 2:] < 1)).all()
+    soft[:, 2:].sum().backward()
+    assert x.grad[:, 2:].abs().sum() > 0
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        det = head(x)
+    logits = x.detach()[:, 2:].unflatten(-1, (3, 2))
+    torch.testing.assert_close(det[:, 2:], torch.where(logits[..., 1] > logits[..., 0], 1.0, -1.0))
+    # the sampled bit is 1 with probability softmax(logits)[1]
+    z = torch.tensor([[0.0, 0.0, 0.0, 1.0]]).expand(20000, 4)
+    with torch.no_grad():
+        p1 = (GumbelMessageHead(2, 1)(z)[:, 2] > 0).float().mean()
+    expected = torch.sigmoid(torch.tensor(1.0))
+    assert abs(p1 - expected) < 5 * (expected * (1 - expected) / 20000) ** 0.5
+
+
+def test_binary_channel_gives_the_actor_a_gumbel_head():
+    algo, env = _algo(channel="bsc")
+    td = env.reset()
+    with torch.no_grad():
+        out = algo.policy(td)
+    assert set(out[("speaker", "action")].unique().tolist()) <= {-1.0, 1.0}
+
+
+def _raw(scenario: str, frames: int, **algo) -> dict:
+    return {
+        "seed": 0,
+        "device": "cpu",
+        "scenario": load_conf("scenario", scenario),
+        "algo": {**load_conf("algo", "maddpg"), **algo},
+        "channel": None,
+        "experiment": {
+            "frames": frames,
+            "num_envs": 64,
+            "eval_interval": frames,
+            "eval_episodes": 200,
+            "final_eval_episodes": 400,
+            "checkpoint_interval": frames,
+            "progress": False,
+            "threads": 1,
+        },
+    }
+
+
+def _untrained(scenario: str, tmp_path) -> dict:
+    algo_raw = _raw(scenario, 1)
+    from marine_rl.train import build_components
+
+    run, _, _, algo = build_components(algo_raw, eval_episodes=400)
+    from marine_rl.evaluate import evaluate_policy
+
+    env = make_env(scenario, None, num_envs=400, seed=run.experiment.eval_seed + 1)
+    summary, _, _ = evaluate_policy(env, algo.policy, scenario, run.experiment.eval_seed + 1)
+    return summary
+
+
+def test_maddpg_learns_navigation(tmp_path):
+    # 40k frames (≈ 1 min on one core): the untrained policy succeeds in ≈ 5% of 400 held-out
+    # episodes; after training the ship must follow the speaker in at least 30% (measured ≈ 47%).
+    before = _untrained("navigation", tmp_path)
+    after = train(_raw("navigation", 40_000), tmp_path)
+    assert after["success_rate"] >= 0.30
+    assert after["success_rate"] >= before["success_rate"] + 0.2
