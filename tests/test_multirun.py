@@ -1,0 +1,32 @@
+"""Hydra multirun with the joblib launcher: two tiny trainings in parallel (SPEC L5)."""
+
+import json
+import os
+import subprocess
+import sys
+
+
+def test_joblib_multirun_trains_two_seeds_in_parallel(tmp_path):
+    sweep = tmp_path / "sweep"
+    cmd = [
+        sys.executable,
+        "-m",
+        "marine_rl.train",
+        "-m",
+        "seed=0,1",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        f"hydra.sweep.dir={sweep}",
+        "+scenario=navigation",
+        "+algo=maddpg",
+        "+experiment=smoke",
+        "experiment.frames=400",
+    ]
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    out = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    results = [json.loads((sweep / str(i) / "eval.json").read_text()) for i in (0, 1)]
+    configs = [(sweep / str(i) / "config.yaml").read_text() for i in (0, 1)]
+    assert "seed: 0" in configs[0] and "seed: 1" in configs[1]
+    assert all(r["frames"] >= 400 for r in results)
+    assert "joblib" in (sweep / "0" / ".hydra" / "hydra.yaml").read_text().lower()
