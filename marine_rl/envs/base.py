@@ -183,6 +183,18 @@ class ShipEnvBase(EnvBase):
         return TensorDict(data, batch_size=self.batch_size, device=self.device)
 
 
+def goal_reward(
+    reached_before: torch.Tensor,
+    reached: torch.Tensor,
+    distance: torch.Tensor,
+    r_goal: float,
+    lambda_goal: float,
+) -> torch.Tensor:
+    """Per-ship goal reward: ``r_goal`` on arrival, ``lambda_goal``·distance [m] before, 0 after."""
+    travelling = torch.where(reached, r_goal, lambda_goal * distance)
+    return torch.where(reached_before, 0.0, travelling)
+
+
 def angle_feature(angle: torch.Tensor) -> torch.Tensor:
     """An angle [rad] scaled to [-1, 1]."""
     return angle / math.pi

@@ -7,7 +7,8 @@ SPEC §A. One group ``"ships"`` [num_envs, n_ships].
   r·L/U0; the messages received from the other ships are ``("ships", "message_in")``,
   ``(n_ships − 1)·k`` values in ship-index order (self skipped).
 - action: [n_cmd, δ_cmd, message (k values)] in [-1, 1].
-- reward per ship r = r_goal + r_COLREGs + r_collision (SPEC A4): r_goal as in navigation;
+- reward per ship r = r_goal + r_COLREGs + r_collision (SPEC A4): r_goal as in navigation
+  (the bonus on arrival, λ_goal·distance before, 0 after);
   r_COLREGs = ±``r_colregs`` for a give-way ship while its encounter label is held (from the
   onset of risk until the pair opens), + when it turned to starboard by more than
   ``turn_threshold_deg`` over the step, − otherwise; r_collision = −``r_collision`` for each ship
@@ -33,7 +34,14 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 
 from marine_rl.dynamics.mmg import DELTA, PSI, R, U, V, X, Y
 from marine_rl.envs import colregs
-from marine_rl.envs.base import CRUISE_SPEED, ShipEnvBase, angle_feature, group, message_spec
+from marine_rl.envs.base import (
+    CRUISE_SPEED,
+    ShipEnvBase,
+    angle_feature,
+    goal_reward,
+    group,
+    message_spec,
+)
 from marine_rl.envs.encounters import EncounterConfig, sample_fleet
 from marine_rl.errors import ConfigError, check_range
 
@@ -329,6 +337,7 @@ class ShipCollisionEnv(ShipEnvBase):
         self.collided = self.collided | hit.any(-1)
         self.min_separation = torch.minimum(self.min_separation, pair_min.amin((-1, -2)))
         _, dist = self._goal_geometry()
+        before = self.reached
         self.reached = self.reached | (dist < cfg.goal_radius)
 
         turned = colregs.wrap_to_pi(psi1 - psi0)
@@ -336,7 +345,7 @@ class ShipCollisionEnv(ShipEnvBase):
         r_colregs = torch.where(
             give_way, torch.where(starboard, cfg.r_colregs, -cfg.r_colregs), 0.0
         )
-        r_goal = torch.where(self.reached, cfg.r_goal, cfg.lambda_goal * dist)
+        r_goal = goal_reward(before, self.reached, dist, cfg.r_goal, cfg.lambda_goal)
         per_ship = r_goal + r_colregs - cfg.r_collision * hit.to(self.dtype)
         team = per_ship.sum(-1, keepdim=True)
         self._update_labels()

@@ -8,8 +8,10 @@ Groups (SPEC N3): ``"speaker"`` [num_envs, 1] and ``"ships"`` [num_envs, n_ships
   r·L/U0, then per landmark the relative bearing θ_i/π (+ to starboard) and distance d_i/D_max,
   then a one-hot ship index when N > 1; the received message is ``("ships", "message_in")``.
   ship action: [n_cmd, δ_cmd] in [-1, 1] (revolutions 0…n_max, rudder ±δ_max).
-- reward, the same team value for every agent (SPEC N4): Σ_ships (r_goal if the ship has reached
-  its target — within ``goal_radius`` at the end of a step, latched — else λ_goal·distance).
+- reward, the same team value for every agent (SPEC N4): Σ_ships of r_goal on the step a ship
+  first comes within ``goal_radius`` of its target, λ_goal·distance while it has not, and 0 once
+  it has arrived (a latched r_goal every step would pay a team for keeping one ship waiting just
+  outside its goal while another collects; docs/scenarios.md).
 - episode: terminated when every ship has reached its target, truncated after ``max_steps``.
 
 Geometry (calibrated in docs/scenarios.md, SPEC N5): ships start side by side at the origin
@@ -32,7 +34,14 @@ from tensordict import TensorDictBase
 from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 
 from marine_rl.dynamics.mmg import DELTA, PSI, R, X, Y
-from marine_rl.envs.base import CRUISE_SPEED, ShipEnvBase, angle_feature, group, message_spec
+from marine_rl.envs.base import (
+    CRUISE_SPEED,
+    ShipEnvBase,
+    angle_feature,
+    goal_reward,
+    group,
+    message_spec,
+)
 from marine_rl.envs.colregs import wrap_to_pi
 from marine_rl.errors import ConfigError, check_range
 
@@ -300,9 +309,12 @@ class ShipNavigationEnv(ShipEnvBase):
         on_target = within.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
         wrong = within.any(-1) & ~on_target
         self.wrong_first = self.wrong_first | (wrong & ~self.reached)
+        before = self.reached
         self.reached = self.reached | on_target
         target_dist = dist.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
-        per_ship = torch.where(self.reached, self.cfg.r_goal, self.cfg.lambda_goal * target_dist)
+        per_ship = goal_reward(
+            before, self.reached, target_dist, self.cfg.r_goal, self.cfg.lambda_goal
+        )
         team = per_ship.sum(-1, keepdim=True)  # [B, 1]
         terminated = self.reached.all(-1)
         truncated = self.step_count >= self.max_steps

@@ -200,7 +200,9 @@ def test_forced_head_on_collision_penalty_and_termination(end_on_collision):
     hit = collided.to(torch.uint8).argmax(-1)  # first step with a collision
     rows = torch.arange(B)
     dist, reached = nxt[INFO]["distance"], nxt[INFO]["reached"]
-    r_goal = torch.where(reached, cfg.r_goal, cfg.lambda_goal * dist).sum(-1)  # [B, T]
+    before = td[INFO]["reached"]
+    r_goal = torch.where(before, 0.0, torch.where(reached, cfg.r_goal, cfg.lambda_goal * dist))
+    r_goal = r_goal.sum(-1)  # [B, T]
     team = nxt["ships", "reward"][..., 0, 0]
     assert torch.equal(nxt["ships", "reward"], team[..., None, None].expand(-1, -1, 2, 1))
     # both ships are hit: −r_collision each, on top of the goal terms

@@ -218,7 +218,9 @@ def test_team_reward_equal_for_all_agents_and_matches_formula():
     team = nxt["speaker", "reward"]  # [B, T, 1, 1]
     assert torch.equal(nxt["ships", "reward"], team.expand_as(nxt["ships", "reward"]))
     reached, dist = nxt["ships", "info", "reached"], nxt["ships", "info", "distance"]
-    expected = torch.where(reached, cfg.r_goal, cfg.lambda_goal * dist).sum(-1)
+    before = td["ships", "info", "reached"]  # reached at the start of the step
+    per_ship = torch.where(reached, cfg.r_goal, cfg.lambda_goal * dist)
+    expected = torch.where(before, 0.0, per_ship).sum(-1)  # the bonus once, then nothing
     torch.testing.assert_close(team[..., 0, 0], expected)
     # termination = every ship has reached its target; done = terminated | truncated
     assert torch.equal(nxt["terminated"].squeeze(-1), reached.all(-1))
