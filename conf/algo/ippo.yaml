@@ -3,7 +3,7 @@
 name: ippo
 actor_hidden: [64, 64]
 critic_hidden: [128, 128]
-lr: 0.0005
+lr: 0.005
 clip_epsilon: 0.2
 entropy_coeff: 0.001
 critic_coeff: 1.0
@@ -14,6 +14,6 @@ epochs: 10
 minibatch_size: 400
 max_grad_norm: 1.0
 normalize_advantage: true
-value_norm: false
+value_norm: true
 init_scale: 1.0
 share_params: true

@@ -17,8 +17,15 @@ Per group g:
 ``update(batch)`` takes one collected ``[num_envs, T]`` batch: advantages and value targets are
 computed per group on that layout (time last) under ``no_grad`` with the pre-update critics, then
 ``epochs`` passes over shuffled minibatches of the flattened batch train all groups' actors and
-critics with one Adam optimiser and gradient-norm clipping. Advantages are standardised per
-minibatch inside the loss (over the batch, not over the agent dim).
+critics with one Adam optimiser and gradient-norm clipping (actors and critics apart).
+Advantages are standardised per minibatch inside the loss (over the batch, per agent).
+
+Defaults (navigation, 150k frames, 64 envs, single runs, success of the deterministic policy):
+the textbook lr 5e-4 without value normalisation stays at or below the untrained policy (0.16;
+untrained ≈ 0.21, a message-ignoring policy ≈ 0.33); lr 3e-3 → 0.30 without, 0.47 with the
+PopArt-normalised critic loss; lr 5e-3 with it → 0.59 on seed 0 (1000 episodes) and on seed 1
+(init_scale 1.0; 0.5 gave 0.61 on seed 0 but failed, 0.20, on seed 1). IPPO with the same
+defaults: 0.31.
 """
 
 from __future__ import annotations
@@ -53,7 +60,7 @@ class MAPPOConfig:
     name: str = "mappo"
     actor_hidden: list[int] = field(default_factory=lambda: [64, 64])
     critic_hidden: list[int] = field(default_factory=lambda: [128, 128])
-    lr: float = 5e-4
+    lr: float = 5e-3
     clip_epsilon: float = 0.2
     entropy_coeff: float = 1e-3
     critic_coeff: float = 1.0
@@ -64,7 +71,7 @@ class MAPPOConfig:
     minibatch_size: int = 400
     max_grad_norm: float = 1.0
     normalize_advantage: bool = True
-    value_norm: bool = False  # PopArt-normalised critic loss (MAPPO paper, Table 13)
+    value_norm: bool = True  # PopArt-normalised critic loss (MAPPO paper, Table 13)
     init_scale: float = 1.0  # initial std of the pre-tanh Gaussian
     share_params: bool = True  # one actor / IPPO critic per group, shared by its agents
 
@@ -258,16 +265,26 @@ class MAPPO:
         self.loss = nn.ModuleDict(losses)
         self.policy = TensorDictSequential(*actors.values())
         self.explore_policy = self.policy
-        self.params = [p for p in self.loss.parameters() if p.requires_grad]
-        self.optim = torch.optim.Adam(self.params, lr=cfg.lr)
+        # actors and critics are clipped apart: the critics' larger gradients must not shrink
+        # the actors' steps
+        self.actor_params = [
+            p for loss in losses.values() for p in loss.actor_network_params.values(True, True)
+        ]
+        self.critic_params = [
+            p for loss in losses.values() for p in loss.critic_network_params.values(True, True)
+        ]
+        self.optim = torch.optim.Adam(self.actor_params + self.critic_params, lr=cfg.lr)
         self.keys = self._train_keys(centralised)
         self.frames = 0
 
     def _train_keys(self, centralised: bool) -> list:
+        """What the minibatch losses read: actor/critic inputs, actions, their log-probs,
+        advantages and value targets."""
         keys: list = ["state"] if centralised else []
-        for g, d in self.groups.items():
-            keys += _inputs(g, d)
-            keys += [(g, k) for k in ("action", "action_log_prob", "advantage", "value_target")]
+        for g, loss in self.loss.items():
+            tk = loss.tensor_keys
+            keys += _inputs(g, self.groups[g])
+            keys += [tk.action, tk.sample_log_prob, tk.advantage, tk.value_target]
         return keys
 
     @torch.no_grad()
@@ -305,7 +322,8 @@ class MAPPO:
                         logs[f"{k}_{g}"] = out[k].detach()
                 self.optim.zero_grad(set_to_none=True)
                 total.backward()
-                torch.nn.utils.clip_grad_norm_(self.params, self.cfg.max_grad_norm)
+                torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.max_grad_norm)
+                torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.max_grad_norm)
                 self.optim.step()
                 for k, v in logs.items():
                     sums[k] = sums.get(k, 0.0) + float(v)
