@@ -58,18 +58,11 @@ def build_components(raw: dict[str, Any], eval_episodes: int | None = None):
 
 # ---- checkpoint contents ----------------------------------------------------------------------
 def _rng_state(env) -> dict[str, Any]:
-    """torch's global RNG, the env's ``base_env.rng`` where it has one, the transforms' state.
-
-    ``base_env.rng`` is whatever has ``get_state`` / ``set_state``: a torch generator for our
-    envs, the mpe2 envs' numpy generators for ``mpe_speaker_listener``; an env without it stores
-    ``None`` (a resumed run then draws other episodes than an uninterrupted one).
-    """
     import torch
 
-    rng = getattr(env.base_env, "rng", None)
     return {
         "torch": torch.get_rng_state(),
-        "env": rng.get_state() if rng is not None else None,
+        "env": env.base_env.rng.get_state(),
         "transforms": env.transform.state_dict(),
     }
 
@@ -78,9 +71,7 @@ def _set_rng_state(env, state: dict[str, Any]) -> None:
     import torch
 
     torch.set_rng_state(state["torch"])
-    rng = getattr(env.base_env, "rng", None)
-    if rng is not None and state.get("env") is not None:
-        rng.set_state(state["env"])
+    env.base_env.rng.set_state(state["env"])
     env.transform.load_state_dict(state["transforms"])
 
 
@@ -121,27 +112,18 @@ class _Logger:
         self.tb.experiment.close()
 
 
-def _batch_stats(batch, scenario: str, reach_distance: float | None = None) -> dict[str, float]:
-    """Training-episode statistics of a collected batch (episodes that ended in it).
-
-    ``reach_distance``: the success radius of ``mpe_speaker_listener`` (``env.base_env``'s).
-    """
-    from marine_rl.metrics import MPE_SCENARIO, episode_reward_key, mpe_distance
-
+def _batch_stats(batch, scenario: str) -> dict[str, float]:
+    """Training-episode statistics of a collected batch (episodes that ended in it)."""
     done = batch.get(("next", "done"))[..., 0]
     if not bool(done.any()):
         return {}
-    out = {
-        "train/episode_return": float(batch.get(episode_reward_key(batch))[..., 0, 0][done].mean())
-    }
-    if scenario == MPE_SCENARIO:
-        final = mpe_distance(batch)[done]
-        out["train/final_distance"] = float(final.mean())
-        if reach_distance is not None:
-            out["train/success_rate"] = float((final < reach_distance).float().mean())
-        return out
     info = batch.get(("next", "ships", "info"))
-    out["train/success_rate"] = float(info.get("reached").all(-1)[done].float().mean())
+    out = {
+        "train/episode_return": float(
+            batch.get(("next", "ships", "episode_reward"))[..., 0, 0][done].mean()
+        ),
+        "train/success_rate": float(info.get("reached").all(-1)[done].float().mean()),
+    }
     if scenario == "collision":
         collided = info.get("collided")[..., 0][done]
         out["train/success_rate"] = float(
@@ -246,7 +228,6 @@ def _loop(run, env, eval_env, algo, logger, run_dir, counters, resume) -> dict[s
 
     exp = run.experiment
     frames_per_batch = exp.num_envs * env.base_env.max_steps
-    reach_distance = getattr(env.base_env, "reach_distance", None)  # mpe_speaker_listener
     remaining = exp.frames - counters["frames"]
     restore = [resume["rng"]] if resume is not None else []
 
@@ -280,7 +261,7 @@ def _loop(run, env, eval_env, algo, logger, run_dir, counters, resume) -> dict[s
             counters["iterations"] += 1
             step = counters["frames"]
             now = time.perf_counter()
-            stats = _batch_stats(batch, run.scenario_name, reach_distance)
+            stats = _batch_stats(batch, run.scenario_name)
             logger.scalars(
                 {
                     **{f"loss/{k}": v for k, v in logs.items()},
