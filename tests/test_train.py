@@ -70,12 +70,13 @@ def test_tensorboard_has_the_spec_scalars(tmp_path):
         "eval/return_mean",
         "eval/collision_rate",
         "eval/colregs_compliance_rate",
-        "eval/steps_to_goal_mean",
         "loss/loss_value_ships",
         "loss/loss_actor_ships",
         "messages/norm_mean",
         "perf/frames_per_s",
     }
+    if any(e.value > 0 for e in acc.Scalars("eval/success_rate")):
+        expected.add("eval/steps_to_goal_mean")  # defined once an episode has succeeded
     missing = expected - scalars
     assert not missing, f"missing {missing}; have {sorted(scalars)}"
     assert "messages/values" in acc.Tags()["histograms"]
