@@ -22,7 +22,7 @@ from marine_rl.paths import CONF_DIR
 EXPERIMENT_DEFAULTS: dict[str, dict[str, int]] = {
     "navigation": {"frames": 400_000, "num_envs": 64},
     "collision": {"frames": 600_000, "num_envs": 64},
-    "mpe_speaker_listener": {"frames": 500_000, "num_envs": 16},
+    "mpe_speaker_listener": {"frames": 500_000, "num_envs": 32},
 }
 
 
@@ -111,7 +111,11 @@ def build_run_config(raw: Mapping[str, Any]) -> RunConfig:
     scenario = dict(raw["scenario"])
     if scenario.get("name") in SCENARIOS:
         scenario_config(scenario)
-    elif scenario.get("name") != "mpe_speaker_listener":
+    elif scenario.get("name") == "mpe_speaker_listener":
+        from marine_rl.envs.mpe import mpe_config
+
+        mpe_config(scenario)
+    else:
         raise ConfigError(
             f"scenario.name={scenario.get('name')!r} is unknown: "
             f"choose one of {', '.join(scenario_choices())}"
@@ -122,6 +126,10 @@ def build_run_config(raw: Mapping[str, Any]) -> RunConfig:
             f"algo.name={algo.get('name')!r} is unknown: choose one of {', '.join(ALGOS)}"
         )
     _dataclass_from(ALGOS[algo["name"]][0], algo, "algo").validate()
+    if algo["name"] == "pid" and scenario["name"] == "mpe_speaker_listener":
+        raise ConfigError(
+            "algo.name=pid steers ships: not available for scenario 'mpe_speaker_listener'"
+        )
     channel = raw.get("channel")
     if channel is not None:
         channel = dict(channel)

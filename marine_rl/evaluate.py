@@ -25,7 +25,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from marine_rl.checkpoint import load_checkpoint
 from marine_rl.envs.factory import load_conf
 from marine_rl.errors import ConfigError
-from marine_rl.metrics import episode_metrics, summarize
+from marine_rl.metrics import episode_metrics, episode_reward_key, summarize
 
 
 @torch.no_grad()
@@ -42,10 +42,13 @@ def evaluate_policy(
         rollout = env.rollout(
             max_steps, policy, break_when_any_done=False, break_when_all_done=True
         )
-    per_episode = episode_metrics(rollout, scenario)
+    reach_distance = getattr(env.base_env, "reach_distance", None)  # mpe_speaker_listener
+    per_episode = episode_metrics(rollout, scenario, reach_distance=reach_distance)
     summary = summarize(per_episode, scenario)
+    if reach_distance is not None:
+        summary["reach_distance"] = float(reach_distance)
     done = rollout.get(("next", "done"))[..., 0]
-    returns = rollout.get(("next", "ships", "episode_reward"))[..., 0, 0]
+    returns = rollout.get(episode_reward_key(rollout))[..., 0, 0]
     first = done.float().argmax(-1)
     summary["return_mean"] = float(returns[torch.arange(len(first)), first].mean())
     return summary, per_episode, rollout
@@ -115,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     summary.update(
         scenario=run.scenario_name,
         algo=run.algo["name"],
-        channel=eval_env.transform[0].name,
+        channel=getattr(eval_env.transform[0], "name", "none"),  # mpe: no channel
         seed=seed,
         checkpoint_frames=ckpt["frames"],
     )

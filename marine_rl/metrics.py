@@ -3,6 +3,10 @@
 A rollout here is ``env.rollout(...)`` over ``E`` envs with ``break_when_any_done=False``: a
 TensorDict ``[E, T]``. Each env contributes its **first** episode (up to its first ``done``), so
 ``E`` envs give ``E`` independent episodes (SPEC N6, A6, L8).
+
+``mpe_speaker_listener`` (SPEC E4) has no ship info: its final distance is sqrt(−reward) at the
+episode's last step (mpe2's team reward is −‖p_listener − p_goal‖²) and success ("target reach")
+is a final distance below the scenario's ``reach_distance``.
 """
 
 from __future__ import annotations
@@ -18,6 +22,32 @@ ENCOUNTER_NAMES = {
     int(Encounter.CROSSING): "crossing",
     int(Encounter.OVERTAKING): "overtaking",
 }
+
+
+MPE_SCENARIO = "mpe_speaker_listener"
+
+
+def team_reward_group(td: TensorDictBase) -> str:
+    """The group whose reward is the team's: ``ships`` where it exists, else the first group."""
+    groups = [
+        k[0]
+        for k in td.get("next").keys(True, True)
+        if isinstance(k, tuple) and k[1:] == ("reward",)
+    ]
+    if not groups:
+        raise KeyError("no (group, 'reward') entry under 'next'")
+    return "ships" if "ships" in groups else groups[0]
+
+
+def episode_reward_key(td: TensorDictBase) -> tuple[str, str, str]:
+    """``("next", group, "episode_reward")`` of :func:`team_reward_group` (``RewardSum``'s sum)."""
+    return ("next", team_reward_group(td), "episode_reward")
+
+
+def mpe_distance(td: TensorDictBase) -> torch.Tensor:
+    """Listener–goal distance after each step of an MPE speaker–listener rollout: sqrt(−r) [...]."""
+    reward = td.get(("next", team_reward_group(td), "reward"))[..., 0, 0]
+    return reward.neg().clamp_min(0.0).sqrt()
 
 
 def first_episode_end(rollout: TensorDictBase) -> torch.Tensor:
@@ -46,9 +76,24 @@ def _rate(flags: torch.Tensor) -> dict[str, float | list[float]]:
     return {"rate": k / n if n else float("nan"), "ci95": [low, high], "n": n}
 
 
-def episode_metrics(rollout: TensorDictBase, scenario: str) -> dict:
-    """Per-episode tensors (``[E]`` or ``[E, n]``) of the scenario's metrics."""
+def episode_metrics(
+    rollout: TensorDictBase, scenario: str, reach_distance: float | None = None
+) -> dict:
+    """Per-episode tensors (``[E]`` or ``[E, n]``) of the scenario's metrics.
+
+    ``reach_distance``: the success radius of ``mpe_speaker_listener`` (None: its default).
+    """
     end = first_episode_end(rollout)
+    if scenario == MPE_SCENARIO:
+        from marine_rl.envs.mpe import DEFAULT_REACH_DISTANCE
+
+        radius = DEFAULT_REACH_DISTANCE if reach_distance is None else reach_distance
+        final = _at(mpe_distance(rollout), end)
+        return {
+            "steps": (end + 1).to(torch.float32),
+            "final_distance": final,
+            "success": final < radius,
+        }
     info = rollout.get(("next", "ships", "info"))
     reached = _at(info.get("reached"), end)  # [E, n]
     steps = (end + 1).to(torch.float32)
@@ -83,6 +128,14 @@ def summarize(per_episode: dict, scenario: str) -> dict:
     """Aggregate per-episode metrics into the JSON of SPEC L8."""
     success = per_episode["success"]
     rate = _rate(success)
+    if scenario == MPE_SCENARIO:
+        return {
+            "episodes": int(success.numel()),
+            "success_rate": rate["rate"],
+            "success_ci95": rate["ci95"],
+            "final_distance_mean": float(per_episode["final_distance"].mean()),
+            "final_distance_median": float(per_episode["final_distance"].median()),
+        }
     ok_steps = per_episode["steps"][success]
     summary = {
         "episodes": int(success.numel()),

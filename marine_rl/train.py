@@ -58,11 +58,18 @@ def build_components(raw: dict[str, Any], eval_episodes: int | None = None):
 
 # ---- checkpoint contents ----------------------------------------------------------------------
 def _rng_state(env) -> dict[str, Any]:
+    """torch's global RNG, the env's ``base_env.rng`` where it has one, the transforms' state.
+
+    ``base_env.rng`` is whatever has ``get_state`` / ``set_state``: a torch generator for our
+    envs, the mpe2 envs' numpy generators for ``mpe_speaker_listener``; an env without it stores
+    ``None`` (a resumed run then draws other episodes than an uninterrupted one).
+    """
     import torch
 
+    rng = getattr(env.base_env, "rng", None)
     return {
         "torch": torch.get_rng_state(),
-        "env": env.base_env.rng.get_state(),
+        "env": rng.get_state() if rng is not None else None,
         "transforms": env.transform.state_dict(),
     }
 
@@ -71,7 +78,9 @@ def _set_rng_state(env, state: dict[str, Any]) -> None:
     import torch
 
     torch.set_rng_state(state["torch"])
-    env.base_env.rng.set_state(state["env"])
+    rng = getattr(env.base_env, "rng", None)
+    if rng is not None and state.get("env") is not None:
+        rng.set_state(state["env"])
     env.transform.load_state_dict(state["transforms"])
 
 
@@ -112,18 +121,27 @@ class _Logger:
         self.tb.experiment.close()
 
 
-def _batch_stats(batch, scenario: str) -> dict[str, float]:
-    """Training-episode statistics of a collected batch (episodes that ended in it)."""
+def _batch_stats(batch, scenario: str, reach_distance: float | None = None) -> dict[str, float]:
+    """Training-episode statistics of a collected batch (episodes that ended in it).
+
+    ``reach_distance``: the success radius of ``mpe_speaker_listener`` (``env.base_env``'s).
+    """
+    from marine_rl.metrics import MPE_SCENARIO, episode_reward_key, mpe_distance
+
     done = batch.get(("next", "done"))[..., 0]
     if not bool(done.any()):
         return {}
-    info = batch.get(("next", "ships", "info"))
     out = {
-        "train/episode_return": float(
-            batch.get(("next", "ships", "episode_reward"))[..., 0, 0][done].mean()
-        ),
-        "train/success_rate": float(info.get("reached").all(-1)[done].float().mean()),
+        "train/episode_return": float(batch.get(episode_reward_key(batch))[..., 0, 0][done].mean())
     }
+    if scenario == MPE_SCENARIO:
+        final = mpe_distance(batch)[done]
+        out["train/final_distance"] = float(final.mean())
+        if reach_distance is not None:
+            out["train/success_rate"] = float((final < reach_distance).float().mean())
+        return out
+    info = batch.get(("next", "ships", "info"))
+    out["train/success_rate"] = float(info.get("reached").all(-1)[done].float().mean())
     if scenario == "collision":
         collided = info.get("collided")[..., 0][done]
         out["train/success_rate"] = float(
@@ -228,6 +246,7 @@ def _loop(run, env, eval_env, algo, logger, run_dir, counters, resume) -> dict[s
 
     exp = run.experiment
     frames_per_batch = exp.num_envs * env.base_env.max_steps
+    reach_distance = getattr(env.base_env, "reach_distance", None)  # mpe_speaker_listener
     remaining = exp.frames - counters["frames"]
     restore = [resume["rng"]] if resume is not None else []
 
@@ -261,7 +280,7 @@ def _loop(run, env, eval_env, algo, logger, run_dir, counters, resume) -> dict[s
             counters["iterations"] += 1
             step = counters["frames"]
             now = time.perf_counter()
-            stats = _batch_stats(batch, run.scenario_name)
+            stats = _batch_stats(batch, run.scenario_name, reach_distance)
             logger.scalars(
                 {
                     **{f"loss/{k}": v for k, v in logs.items()},

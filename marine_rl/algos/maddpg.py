@@ -250,6 +250,14 @@ class MADDPG:
             )
             for g in self.groups
         ]
+        for g, noise in zip(self.groups, self.noise, strict=True):
+            # TorchRL keeps every OU process's state under the same root keys
+            # ("_ou_prev_noise", "_ou_steps"): without this the groups would share one process
+            # (and break where their action sizes differ). Each group keeps its own, at the root
+            # (the collector carries root keys from step to step, not ones nested in a group).
+            noise.ou._noise_key, noise.ou._steps_key = f"_ou_prev_noise_{g}", f"_ou_steps_{g}"
+            noise.ou.out_keys = [noise.ou.noise_key, noise.ou.steps_key]
+            noise.out_keys = [noise.ou.key, *noise.ou.out_keys]
         self.explore_policy = TensorDictSequential(
             *[
                 TensorDictSequential(actors[g], noise)

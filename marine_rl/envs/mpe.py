@@ -1,0 +1,278 @@
+"""The standard benchmark: mpe2's ``simple_speaker_listener_v4`` through TorchRL (SPEC E4).
+
+``+scenario=mpe_speaker_listener`` trains our algorithms on the MPE cooperative-communication task
+of the MADDPG paper (Lowe et al. 2017, ≈ 84% target reach for MADDPG), so our MADDPG can be checked
+against published numbers. The env is mpe2's parallel env with continuous actions, wrapped in
+TorchRL's ``PettingZooWrapper`` and batched with a ``SerialEnv``:
+
+- groups ``speaker`` (1 agent; observation 3 = goal colour; action 3 = the message) and
+  ``listener`` (1 agent; observation 11 = own velocity, the three landmarks' relative positions
+  and the speaker's message of the previous step; mpe2's action 5 = [no-op, −x, +x, −y, +y]).
+  The listener hears the speaker through its observation, so there is no ``message_in``;
+- actions: our actors emit [-1, 1]. The speaker's message is rescaled to mpe2's ``Box(0, 1)``
+  (``ActionScaling``); the listener acts with its force ``(x, y)`` (:class:`PlanarMoveAction`,
+  ``listener_action: xy``, the default) or with mpe2's 5 values rescaled (``listener_action:
+  mpe``);
+- reward: both agents get the team reward −‖p_listener − p_goal‖² (mpe2 ``Scenario.reward``);
+  episodes are truncated after ``max_cycles`` steps and never terminate;
+- a root ``"state"`` (mpe2's ``state()``: both observations, 14 values) for MAPPO's critics;
+- dones: per group ``(g, "done"|"terminated"|"truncated")`` ``[n_g, 1]`` plus the root ones
+  ``[1]`` that MADDPG's replay buffer and MAPPO's GAE read; ``RewardSum`` resets on the root
+  ``_reset`` (PettingZooWrapper only resets whole episodes);
+- ``env.base_env`` (the :class:`MPESerialEnv`) exposes ``max_steps`` (= ``max_cycles``),
+  ``reach_distance`` and ``rng``: the numpy generators of the mpe2 envs (``get_state`` /
+  ``set_state``), which the training checkpoint stores so a resumed run draws the same episodes.
+
+Success ("target reach") is a final listener–goal distance below ``reach_distance``, the distance
+being sqrt(−reward) at the last step (:func:`marine_rl.metrics.episode_metrics`).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from functools import partial
+from typing import Any
+
+import torch
+from torchrl.data import Bounded, Composite
+from torchrl.envs import (
+    ActionScaling,
+    Compose,
+    InitTracker,
+    PettingZooWrapper,
+    RewardSum,
+    SerialEnv,
+    Transform,
+    TransformedEnv,
+)
+
+from marine_rl.errors import ConfigError, check_range
+
+SCENARIO_NAME = "mpe_speaker_listener"
+GROUPS = ("speaker", "listener")
+
+#: Entity radii set in mpe2's ``simple_speaker_listener.Scenario.make_world``.
+LISTENER_SIZE = 0.075
+LANDMARK_SIZE = 0.04
+#: Default success radius: the listener's disc touches the goal landmark's disc.
+DEFAULT_REACH_DISTANCE = LISTENER_SIZE + LANDMARK_SIZE
+
+
+LISTENER_ACTIONS = ("xy", "mpe")
+
+
+@dataclass
+class MPESpeakerListenerConfig:
+    """Fields of ``conf/scenario/mpe_speaker_listener.yaml`` (besides ``name``)."""
+
+    max_cycles: int = 25  # steps per episode (mpe2's default; the MADDPG paper's episode length)
+    reach_distance: float = DEFAULT_REACH_DISTANCE  # success: final distance below this
+    # "xy": the listener acts with its force (x, y) in [-1, 1]^2 (:class:`PlanarMoveAction`);
+    # "mpe": mpe2's own 5 values [no-op, -x, +x, -y, +y], rescaled to [-1, 1]
+    listener_action: str = "xy"
+
+    def validate(self) -> MPESpeakerListenerConfig:
+        """Raise :class:`ConfigError` naming the first bad field and its allowed range."""
+        if self.listener_action not in LISTENER_ACTIONS:
+            raise ConfigError(
+                f"scenario.listener_action={self.listener_action!r}: choose one of "
+                f"{', '.join(LISTENER_ACTIONS)}"
+            )
+        if isinstance(self.max_cycles, bool) or not isinstance(self.max_cycles, int):
+            raise ConfigError(f"scenario.max_cycles={self.max_cycles!r} must be an integer >= 1")
+        check_range("scenario.max_cycles", self.max_cycles, 1, None)
+        if isinstance(self.reach_distance, bool) or not isinstance(
+            self.reach_distance, int | float
+        ):
+            raise ConfigError(f"scenario.reach_distance={self.reach_distance!r} must be a number")
+        check_range("scenario.reach_distance", self.reach_distance, 0.0, None, low_inclusive=False)
+        return self
+
+
+def mpe_config(cfg: Mapping[str, Any]) -> MPESpeakerListenerConfig:
+    """Validate a scenario mapping (``name`` + fields) into :class:`MPESpeakerListenerConfig`."""
+    data = dict(cfg)
+    name = data.pop("name", SCENARIO_NAME)
+    if name != SCENARIO_NAME:
+        raise ConfigError(f"scenario.name={name!r}: this schema is for '{SCENARIO_NAME}'")
+    allowed = [f.name for f in fields(MPESpeakerListenerConfig)]
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise ConfigError(
+            f"scenario.{unknown[0]} is not a field of scenario '{SCENARIO_NAME}': "
+            f"allowed {', '.join(allowed)}"
+        )
+    return MPESpeakerListenerConfig(**data).validate()
+
+
+class _MPEWrapper(PettingZooWrapper):
+    """``PettingZooWrapper`` with two shortcuts that change no data, only time per step.
+
+    - no action masks: skip the deep copies of the observation / info dicts that
+      ``_update_action_mask`` makes to strip them (and its slow ``self.agents`` look-up);
+    - continuous actions: hand the action tensors to the env as arrays without the spec's checks
+      (the ``ActionScaling`` transform and the exploration modules keep them in bounds; mpe2's
+      ``ClipOutOfBoundsWrapper`` still clips).
+    """
+
+    def _update_action_mask(self, td, observation_dict, info_dict):
+        if not any(self.has_action_mask.values()):
+            return observation_dict, info_dict
+        return super()._update_action_mask(td, observation_dict, info_dict)
+
+    def _step_parallel(self, tensordict):
+        actions = {}
+        for group, agents in self.group_map.items():
+            values = tensordict.get((group, "action")).detach().cpu().numpy()
+            for index, agent in enumerate(agents):
+                actions[agent] = values[index]
+        return self._env.step(actions)
+
+
+class PlanarMoveAction(Transform):
+    """The listener's force as ``(x, y)`` in [-1, 1]², sent to mpe2 as its 5 action values.
+
+    mpe2 moves the listener with ``u = (a[2] − a[1], a[4] − a[3])`` (``a[0]`` is unused), so
+    ``[0, relu(−x), relu(x), relu(−y), relu(y)]`` gives exactly ``u = (x, y)``: the same dynamics
+    and reachable forces. The 5-value form is redundant (every u has many encodings, "stay" among
+    them both halves at +1), which lets a tanh actor saturate its outputs where their gradients
+    vanish; the planar form has one encoding per force.
+    """
+
+    def __init__(self, action_key=("listener", "action")):
+        super().__init__(
+            in_keys=[], out_keys=[], in_keys_inv=[action_key], out_keys_inv=[action_key]
+        )
+        self.action_key = action_key
+
+    def _inv_apply_transform(self, action: torch.Tensor) -> torch.Tensor:
+        x, y = action[..., 0:1], action[..., 1:2]
+        return torch.cat(
+            (
+                torch.zeros_like(x),
+                (-x).clamp_min(0),
+                x.clamp_min(0),
+                (-y).clamp_min(0),
+                y.clamp_min(0),
+            ),
+            dim=-1,
+        )
+
+    def transform_action_spec(self, action_spec):
+        if not isinstance(action_spec, Composite) or self.action_key not in action_spec.keys(
+            True, True
+        ):
+            return action_spec
+        action_spec = action_spec.clone()
+        leaf = action_spec[self.action_key]
+        action_spec[self.action_key] = Bounded(
+            low=-1.0,
+            high=1.0,
+            shape=(*leaf.shape[:-1], 2),
+            dtype=leaf.dtype,
+            device=leaf.device,
+        )
+        return action_spec
+
+    def _call(self, next_tensordict):  # the action only flows env-wards
+        return next_tensordict
+
+
+def _make_wrapper(max_cycles: int) -> PettingZooWrapper:
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    from mpe2 import simple_speaker_listener_v4
+
+    pz_env = simple_speaker_listener_v4.parallel_env(max_cycles=max_cycles, continuous_actions=True)
+    # We never render: drop the 700×700 pygame surface every mpe2 env allocates (≈ 2 MB each,
+    # 2 GB for a 1000-episode evaluation). With it gone, ``close()`` also skips ``pygame.quit()``.
+    pz_env.unwrapped.screen = None
+    with warnings.catch_warnings():  # "PettingZoo in TorchRL is tested using version == 1.24.3"
+        warnings.filterwarnings("ignore", message="PettingZoo in TorchRL is tested")
+        return _MPEWrapper(pz_env, return_state=True)  # root "state" for MAPPO's critics
+
+
+class _NumpyGenerators:
+    """``get_state`` / ``set_state`` over the numpy generators (``np_random``) of the mpe2 envs
+    in a ``SerialEnv``: what draws their episodes (landmarks, start positions, goal)."""
+
+    def __init__(self, batched: SerialEnv):
+        self._batched = batched
+
+    def _raw_envs(self) -> list:
+        if self._batched.is_closed:
+            self._batched.start()
+        return [env._env.unwrapped for env in self._batched._envs]
+
+    def get_state(self) -> list[dict]:
+        return [dict(raw.np_random.bit_generator.state) for raw in self._raw_envs()]
+
+    def set_state(self, states: list[dict]) -> None:
+        raws = self._raw_envs()
+        if len(states) != len(raws):
+            raise ValueError(f"{len(states)} generator states for {len(raws)} envs")
+        for raw, state in zip(raws, states, strict=True):
+            raw.np_random.bit_generator.state = state
+
+
+class MPESerialEnv(SerialEnv):
+    """``num_envs`` mpe2 speaker–listener envs in one process, with the attributes our training
+    loop reads from ``env.base_env``: ``max_steps``, ``reach_distance`` and ``rng``."""
+
+    def __init__(
+        self,
+        num_envs: int,
+        max_cycles: int = 25,
+        reach_distance: float = DEFAULT_REACH_DISTANCE,
+        device: str | torch.device = "cpu",
+    ):
+        super().__init__(num_envs, partial(_make_wrapper, max_cycles), device=device)
+        self.max_steps = int(max_cycles)
+        self.reach_distance = float(reach_distance)
+
+    @property
+    def rng(self) -> _NumpyGenerators:
+        return _NumpyGenerators(self)
+
+
+def make_mpe_env(
+    scenario_cfg: Mapping[str, Any] | None = None,
+    num_envs: int = 1,
+    device: str | torch.device = "cpu",
+    seed: int | None = 0,
+) -> TransformedEnv:
+    """The batched speaker–listener env with action rescaling, ``InitTracker`` and ``RewardSum``.
+
+    ``scenario_cfg``: the ``mpe_speaker_listener`` scenario mapping (``None``: the defaults).
+    """
+    cfg = mpe_config(scenario_cfg or {})
+    base = MPESerialEnv(num_envs, cfg.max_cycles, cfg.reach_distance, device=device)
+    reward_keys = [(g, "reward") for g in GROUPS]
+    actions = [ActionScaling(in_keys_inv=[("speaker", "action")])]
+    if cfg.listener_action == "xy":
+        actions.append(PlanarMoveAction(("listener", "action")))
+    else:
+        actions.append(ActionScaling(in_keys_inv=[("listener", "action")]))
+    env = TransformedEnv(
+        base,
+        Compose(
+            *actions,
+            InitTracker(),
+            RewardSum(in_keys=reward_keys, reset_keys=["_reset"] * len(reward_keys)),
+        ),
+    )
+    if seed is not None:
+        env.set_seed(seed)
+    return env
+
+
+__all__ = [
+    "DEFAULT_REACH_DISTANCE",
+    "MPESerialEnv",
+    "MPESpeakerListenerConfig",
+    "PlanarMoveAction",
+    "make_mpe_env",
+    "mpe_config",
+]

@@ -1,0 +1,194 @@
+"""MPE speaker–listener via TorchRL's PettingZooWrapper: specs, seeding, metric, training (E4)."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("mpe2")
+
+from torchrl.envs.utils import check_env_specs
+
+from marine_rl.checkpoint import load_checkpoint
+from marine_rl.config import build_run_config
+from marine_rl.envs.factory import load_conf
+from marine_rl.envs.mpe import DEFAULT_REACH_DISTANCE, make_mpe_env, mpe_config
+from marine_rl.errors import ConfigError
+from marine_rl.metrics import episode_metrics, summarize
+from marine_rl.train import train
+
+SCENARIO = "mpe_speaker_listener"
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def _fixed_policy(n_envs: int, listener_dims: int = 2):
+    listener = torch.tensor([0.3, -0.6] if listener_dims == 2 else [0.0, -1.0, 1.0, -1.0, 0.5])
+
+    def policy(td):
+        td.set(("speaker", "action"), torch.linspace(-1, 1, 3).expand(n_envs, 1, 3).clone())
+        td.set(("listener", "action"), listener.expand(n_envs, 1, listener_dims).clone())
+        return td
+
+    return policy
+
+
+def test_batched_env_specs_groups_and_dones():
+    env = make_mpe_env(load_conf("scenario", SCENARIO), num_envs=4, device="cpu", seed=0)
+    check_env_specs(env)
+    assert env.batch_size == (4,)
+    assert env.base_env.max_steps == 25
+    assert env.base_env.reach_distance == pytest.approx(DEFAULT_REACH_DISTANCE)
+    assert set(env.full_action_spec.keys()) == {"speaker", "listener"}
+    for g, (obs, act) in {"speaker": (3, 3), "listener": (11, 2)}.items():
+        assert env.observation_spec[g, "observation"].shape == (4, 1, obs)
+        spec = env.full_action_spec_unbatched[g, "action"]  # from mpe2's [0, 1]
+        assert spec.shape == (1, act)
+        assert torch.all(spec.space.low == -1) and torch.all(spec.space.high == 1)
+    assert "state" in env.observation_spec.keys()  # MAPPO's critics
+    # root dones (MADDPG's buffer reads "terminated") next to the per-group ones
+    assert {"done", "terminated", "truncated", ("listener", "done")} <= set(env.done_keys)
+    assert "_reset" in env.reset_keys
+
+    rollout = env.rollout(30, _fixed_policy(4), break_when_any_done=False)
+    done = rollout.get(("next", "done"))[..., 0]
+    assert done[:, 24].all() and done.sum() == 4  # truncated after max_cycles, never earlier
+    assert not rollout.get(("next", "terminated")).any()
+    ret = rollout.get(("next", "speaker", "episode_reward"))[..., 0, 0]
+    rew = rollout.get(("next", "speaker", "reward"))[..., 0, 0]
+    torch.testing.assert_close(ret[:, 24], rew[:, :25].sum(1))
+    torch.testing.assert_close(ret[:, 25], rew[:, 25])  # RewardSum restarted on the reset
+    torch.testing.assert_close(rew, rollout.get(("next", "listener", "reward"))[..., 0, 0])
+
+
+@pytest.mark.parametrize(
+    ("mode", "action", "force"),
+    [
+        ("xy", [0.5, -0.3], [2.5, -1.5]),
+        ("xy", [-1.0, 1.0], [-5.0, 5.0]),
+        ("mpe", [1.0, -1.0, 1.0, 0.0, -1.0], [5.0, -2.5]),  # u = (a2 - a1, a4 - a3) in [0, 1]
+    ],
+)
+def test_listener_action_reaches_mpe2_as_its_force(mode, action, force):
+    env = make_mpe_env({"listener_action": mode}, num_envs=1, device="cpu", seed=0)
+    check_env_specs(env)
+    td = env.reset()
+    td.set(("speaker", "action"), torch.zeros(1, 1, 3))
+    td.set(("listener", "action"), torch.tensor([[action]]))
+    env.step(td)
+    listener = env.base_env._envs[0]._env.unwrapped.world.agents[1]
+    np.testing.assert_allclose(listener.action.u, force, rtol=1e-5)  # mpe2's accel 5 × (x, y)
+
+
+def test_reward_is_minus_squared_listener_goal_distance():
+    env = make_mpe_env(None, num_envs=2, device="cpu", seed=1)
+    td = _fixed_policy(2)(env.reset())
+    td = env.step(td)
+    for i, sub in enumerate(env.base_env._envs):
+        world = sub._env.unwrapped.world
+        speaker, listener = world.agents
+        gap = np.linalg.norm(listener.state.p_pos - speaker.goal_b.state.p_pos)
+        reward = float(td.get(("next", "listener", "reward"))[i, 0, 0])
+        assert np.sqrt(-reward) == pytest.approx(gap, rel=1e-5)
+
+
+def test_seed_reproducible_and_rng_state_round_trip():
+    env = make_mpe_env(None, num_envs=3, device="cpu", seed=None)
+    policy = _fixed_policy(3)
+    env.set_seed(7)
+    a = env.rollout(25, policy, break_when_any_done=False)
+    env.set_seed(7)
+    b = env.rollout(25, policy, break_when_any_done=False)
+    assert (a == b).all()
+    env.set_seed(8)
+    c = env.rollout(25, policy, break_when_any_done=False)
+    assert not torch.equal(a["listener", "observation"], c["listener", "observation"])
+
+    state = env.base_env.rng.get_state()  # what the checkpoint stores
+    d = env.rollout(25, policy, break_when_any_done=False)
+    env.base_env.rng.set_state(state)
+    e = env.rollout(25, policy, break_when_any_done=False)
+    assert (d == e).all()
+
+
+def test_metrics_target_reach():
+    env = make_mpe_env(None, num_envs=4, device="cpu", seed=0)
+    rollout = env.rollout(25, _fixed_policy(4), break_when_any_done=False)
+    final = (-rollout.get(("next", "listener", "reward"))[:, 24, 0, 0]).sqrt()
+    per = episode_metrics(rollout, SCENARIO, reach_distance=float(final.median()))
+    torch.testing.assert_close(per["final_distance"], final)
+    assert per["success"].tolist() == (final < final.median()).tolist()
+    summary = summarize(per, SCENARIO)
+    assert summary["episodes"] == 4
+    assert summary["success_rate"] == pytest.approx(float(per["success"].float().mean()))
+    low, high = summary["success_ci95"]
+    assert low <= summary["success_rate"] <= high
+    assert summary["final_distance_mean"] == pytest.approx(float(final.mean()))
+
+
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"max_cycles": 0}, "scenario.max_cycles"),
+        ({"max_cycles": 2.5}, "scenario.max_cycles"),
+        ({"reach_distance": 0.0}, "scenario.reach_distance"),
+        ({"reach_distance": "far"}, "scenario.reach_distance"),
+        ({"n_landmarks": 4}, "scenario.n_landmarks is not a field"),
+        ({"listener_action": "polar"}, "scenario.listener_action"),
+    ],
+)
+def test_bad_scenario_value_is_a_config_error(fields, match):
+    scenario = {**load_conf("scenario", SCENARIO), **fields}
+    with pytest.raises(ConfigError, match=match) as err:
+        build_run_config({"scenario": scenario, "algo": load_conf("algo", "maddpg")})
+    assert "\n" not in str(err.value)
+    with pytest.raises(ConfigError, match=match):
+        mpe_config(scenario)
+
+
+def test_pid_is_refused():
+    raw = {"scenario": load_conf("scenario", SCENARIO), "algo": load_conf("algo", "pid")}
+    with pytest.raises(ConfigError, match="pid"):
+        build_run_config(raw)
+
+
+def test_smoke_training_writes_eval_json_and_resumes(tmp_path):
+    experiment = {
+        "frames": 500,
+        "num_envs": 4,
+        "eval_interval": 500,
+        "eval_episodes": 8,
+        "final_eval_episodes": 8,
+        "checkpoint_interval": 500,
+        "progress": False,
+        "threads": 1,
+    }
+    raw = {
+        "seed": 0,
+        "device": "cpu",
+        "scenario": load_conf("scenario", SCENARIO),
+        # a small batch so that the 500 frames reach the gradient steps
+        "algo": {**load_conf("algo", "maddpg"), "batch_size": 64, "updates_per_batch": 2},
+        "channel": None,
+        "experiment": experiment,
+    }
+    summary = train(raw, tmp_path)
+    saved = json.loads((tmp_path / "eval.json").read_text())
+    assert saved == summary
+    assert saved["scenario"] == SCENARIO and saved["episodes"] == 8
+    assert 0.0 <= saved["success_rate"] <= 1.0
+    assert saved["final_distance_mean"] > 0.0
+    ckpt = load_checkpoint(tmp_path)
+    assert ckpt["frames"] == 500
+    assert len(ckpt["rng"]["env"]) == 4  # one numpy generator state per mpe2 env
+
+    resumed = train({**raw, "experiment": {**experiment, "frames": 600}}, tmp_path)
+    assert resumed["frames"] == 600
+    assert load_checkpoint(tmp_path)["frames"] == 600
