@@ -22,7 +22,7 @@ message_dim: 3
 cooperative: true
 ship: usv7
 control_dt: 4.0
-physics_dt: 0.25
+physics_dt: 1.5
 max_steps: 40
 goal_radius: 10.0
 r_goal: 10.0

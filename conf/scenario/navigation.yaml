@@ -6,7 +6,7 @@ n_landmarks: 3
 message_dim: null
 ship: usv7
 control_dt: 3.0
-physics_dt: 0.25
+physics_dt: 1.5
 max_steps: 25
 goal_radius: 10.0
 r_goal: 10.0

@@ -112,19 +112,28 @@ class ZigzagResult:
         return out
 
 
+def _heading_change(before: torch.Tensor, after: torch.Tensor) -> float:
+    """Heading change [rad, + starboard] from state ``before`` to ``after`` (one ship)."""
+    return float(torch.remainder(after[0, PSI] - before[0, PSI] + math.pi, 2 * math.pi) - math.pi)
+
+
 def _simulate(
     params: ShipParams,
     approach_speed: float,
     dt: float,
     max_time: float,
     dtype: torch.dtype,
-    rudder_order,
+    rudder: float,
     done,
+    reverse_at: float | None = None,
 ) -> dict[str, np.ndarray]:
-    """Run one ship from a straight run under a rudder rule.
+    """Run one ship from a straight run with rudder command ``rudder`` [rad], one RK4 step per
+    ``dt`` [s].
 
-    ``rudder_order(turned, cmd)`` gives the rudder command [rad] from the heading change
-    [rad, + starboard] after each step; ``done(turned, cmd)`` ends the run.
+    ``reverse_at`` [rad]: the command reverses each time the heading change reaches
+    ±``reverse_at`` on the side the rudder is turning to (the zig-zag). The reversal is located
+    inside the step (the step is re-integrated up to the linearly interpolated crossing), so the
+    result measures the integrator, not the sampling. ``done(turned, reversals)`` ends the run.
 
     Returns the time series ``t`` [s], ``x``, ``y`` [m], ``heading_change`` [rad, unwrapped],
     ``u`` [m/s], ``delta`` and ``delta_cmd`` [rad].
@@ -133,10 +142,8 @@ def _simulate(
     n_sp = self_propulsion_revolutions(params, approach_speed)
     state = initial_state((1,), u=approach_speed, n=n_sp, dtype=dtype)
     n_cmd = torch.full((1,), n_sp, dtype=dtype)
-    turned = 0.0
-    cmd = rudder_order(turned, 0.0)
+    turned, cmd, reversals, t = 0.0, rudder, 0, 0.0
     log = {k: [] for k in ("t", "x", "y", "heading_change", "u", "delta", "delta_cmd")}
-    t = 0.0
     while True:
         s = state[0]
         for key, value in (
@@ -149,12 +156,21 @@ def _simulate(
             ("delta_cmd", cmd),
         ):
             log[key].append(value)
-        if done(turned, cmd) or t >= max_time:
+        if done(turned, reversals) or t >= max_time:
             break
-        new = model.step(state, torch.full((1,), cmd, dtype=dtype), n_cmd, dt)
-        turned += float(torch.remainder(new[0, PSI] - s[PSI] + math.pi, 2 * math.pi) - math.pi)
-        state, t = new, t + dt
-        cmd = rudder_order(turned, cmd)
+        command = torch.full((1,), cmd, dtype=dtype)
+        new, step_t = model.step(state, command, n_cmd, dt), dt
+        turn = _heading_change(state, new)
+        level = None if reverse_at is None else math.copysign(reverse_at, cmd)
+        if level is not None and (turned + turn - level) * math.copysign(1.0, cmd) >= 0:
+            frac = min(1.0, max(0.0, (level - turned) / turn)) if turn else 1.0
+            if frac < 1.0:
+                step_t = frac * dt
+                new = model.step(state, command, n_cmd, step_t) if step_t > 0 else state
+                turn = _heading_change(state, new)
+            cmd, reversals = -cmd, reversals + 1
+        turned += turn
+        state, t = new, t + step_t
     return {k: np.asarray(v) for k, v in log.items()}
 
 
@@ -194,8 +210,8 @@ def turning_circle(
         dt,
         max_time,
         dtype,
-        rudder_order=lambda turned, cmd: order,
-        done=lambda turned, cmd: sign * turned >= 2 * math.pi,
+        rudder=order,
+        done=lambda turned, reversals: sign * turned >= 2 * math.pi,
     )
     turned = sign * traj["heading_change"]
     t, lateral = traj["t"], sign * traj["y"]
@@ -234,26 +250,17 @@ def zigzag(
     """
     check_range("angle", angle_deg, 0.0, params.delta_max_deg, low_inclusive=False)
     a = math.radians(angle_deg)
-    reversals = [0]
-
-    def order(turned: float, cmd: float) -> float:
-        if cmd == 0.0:
-            return a
-        if (cmd > 0 and turned >= a) or (cmd < 0 and turned <= -a):
-            reversals[0] += 1
-            return -cmd
-        return cmd
-
     traj = _simulate(
         params,
         approach_speed,
         dt,
         max_time,
         dtype,
-        order,
-        done=lambda turned, cmd: reversals[0] >= 3,
+        rudder=a,
+        done=lambda turned, reversals: reversals >= 3,
+        reverse_at=a,
     )
-    if reversals[0] < 3:
+    if np.count_nonzero(np.diff(np.sign(traj["delta_cmd"]))) < 3:
         raise ConfigError(
             f"angle={angle_deg:g}: fewer than three rudder reversals in {max_time:g} s"
         )

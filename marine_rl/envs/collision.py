@@ -57,7 +57,7 @@ class CollisionConfig(EncounterConfig):
     cooperative: bool = True
     ship: str = "usv7"
     control_dt: float = 4.0  # s
-    physics_dt: float = 0.25  # s
+    physics_dt: float = 1.5  # s: RK4 substep (benchmarks/integrator_accuracy.py)
     max_steps: int = 40
     goal_radius: float = 10.0  # m
     r_goal: float = 10.0

@@ -58,7 +58,7 @@ class NavigationConfig:
     message_dim: int | None = None  # None: 2 for one ship, 2N otherwise (SPEC N2)
     ship: str = "usv7"
     control_dt: float = 3.0  # s
-    physics_dt: float = 0.25  # s
+    physics_dt: float = 1.5  # s: RK4 substep (benchmarks/integrator_accuracy.py)
     max_steps: int = 25
     goal_radius: float = 10.0  # m
     r_goal: float = 10.0
