@@ -169,6 +169,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--profile-size", type=int, default=None, help="num_envs profiled (4096)")
     p.add_argument("--no-profile", action="store_true", help="skip the one-step profile")
+    p.add_argument(
+        "--compile",
+        action="store_true",
+        help="also time our envs with compile_physics=True (compiles once per size, ~1 min each)",
+    )
     p.add_argument("--no-peers", action="store_true", help="skip VMAS and MPE2")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
@@ -261,7 +266,14 @@ def torchrl_stepper(env, seed: int) -> Step:
     return step
 
 
-def make_ours(kind: str, num_envs: int, device: torch.device, seed: int, channel: str | None):
+def make_ours(
+    kind: str,
+    num_envs: int,
+    device: torch.device,
+    seed: int,
+    channel: str | None,
+    compile_physics: bool = False,
+):
     from torchrl.envs import TransformedEnv
 
     from marine_rl.comm.channels import (
@@ -275,7 +287,13 @@ def make_ours(kind: str, num_envs: int, device: torch.device, seed: int, channel
 
     cls = ShipNavigationEnv if kind == "navigation" else ShipCollisionEnv
     binary = channel in ("bsc", "bare_binary")
-    env = cls(num_envs=num_envs, binary_messages=binary, device=device, seed=seed)
+    env = cls(
+        num_envs=num_envs,
+        binary_messages=binary,
+        device=device,
+        seed=seed,
+        compile_physics=compile_physics,
+    )
     if channel in (None, "bare_binary"):
         return env
     transform = {
@@ -917,6 +935,15 @@ def main(argv: list[str] | None = None) -> int:
                 step = torchrl_stepper(make_ours(kind, b, device, args.seed, None), args.seed)
                 record(names[kind], "bare (no channel)", timer.time_one(step, b, episode[kind]))
                 del step
+                if args.compile:
+                    env = make_ours(kind, b, device, args.seed, None, compile_physics=True)
+                    step = torchrl_stepper(env, args.seed)
+                    record(
+                        names[kind],
+                        "bare, compile_physics=True",
+                        timer.time_one(step, b, episode[kind]),
+                    )
+                    del step, env
         # ---- ours, channels (interleaved with the bare envs) --------------------------------
         for kind in ("navigation", "collision"):
             for b in args.channel_sizes:

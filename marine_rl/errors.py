@@ -25,3 +25,17 @@ def check_range(
         right = "inf)" if high is None else f"{high:g}{']' if high_inclusive else ')'}"
         raise ConfigError(f"{field}={value!r} is out of range: allowed {left}, {right}")
     return value
+
+
+def check_fields(data, schema, scenario: str) -> None:
+    """Raise :class:`ConfigError` if the mapping ``data`` has a key that is not a field of the
+    dataclass ``schema`` of scenario ``scenario``."""
+    from dataclasses import fields
+
+    allowed = [f.name for f in fields(schema)]
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise ConfigError(
+            f"scenario.{unknown[0]} is not a field of scenario '{scenario}': "
+            f"allowed {', '.join(allowed)}"
+        )

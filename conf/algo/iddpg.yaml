@@ -11,7 +11,7 @@ buffer_size: 1000000
 updates_per_batch: null
 warmup_frames: 0
 share_params: true
-ou_sigma: 0.3
+ou_sigma: null
 ou_theta: 0.15
 noise_init: 1.0
 noise_end: 0.1

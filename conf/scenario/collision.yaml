@@ -22,7 +22,8 @@ message_dim: 3
 cooperative: true
 ship: usv7
 control_dt: 4.0
-physics_dt: 1.5
+physics_dt: 1.5         # RK4 substep limit: 3 substeps per 4 s step (benchmarks/integrator_accuracy.py)
+compile_physics: false  # torch.compile the MMG control step (about 1 min to compile at start)
 max_steps: 40
 goal_radius: 10.0
 r_goal: 10.0

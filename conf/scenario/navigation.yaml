@@ -6,7 +6,8 @@ n_landmarks: 3
 message_dim: null
 ship: usv7
 control_dt: 3.0
-physics_dt: 1.5
+physics_dt: 1.5         # RK4 substep limit: 2 substeps per 3 s step (benchmarks/integrator_accuracy.py)
+compile_physics: false  # torch.compile the MMG control step (about 1 min to compile at start)
 max_steps: 25
 goal_radius: 10.0
 r_goal: 10.0

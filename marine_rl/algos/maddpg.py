@@ -113,7 +113,7 @@ class MADDPGConfig:
     updates_per_batch: int | None = None  # gradient steps per collected batch
     warmup_frames: int = 0  # frames collected before the first update
     share_params: bool = True  # one actor (and critic) network per group, shared by its agents
-    ou_sigma: float = 0.3
+    ou_sigma: float | None = None  # OU noise scale (stationary std σ/√(2θ))
     ou_theta: float = 0.15
     noise_init: float = 1.0  # OU noise scale, annealed linearly ...
     noise_end: float = 0.1
@@ -137,7 +137,8 @@ class MADDPGConfig:
         check_range("algo.tau", self.tau, 0.0, 1.0, low_inclusive=False)
         check_range("algo.buffer_size", self.buffer_size, 1, None)
         check_range("algo.warmup_frames", self.warmup_frames, 0, None)
-        check_range("algo.ou_sigma", self.ou_sigma, 0.0, None)
+        if self.ou_sigma is not None:
+            check_range("algo.ou_sigma", self.ou_sigma, 0.0, None)
         check_range("algo.ou_theta", self.ou_theta, 0.0, None)
         check_range("algo.noise_init", self.noise_init, 0.0, None)
         check_range("algo.noise_end", self.noise_end, 0.0, None)
@@ -159,8 +160,9 @@ class MADDPGConfig:
 
 
 #: Paper Table 1 network sizes, learning rates and batch sizes per scenario. Updates per batch
-#: (the paper does not give them) are ours: on navigation 64 reached 99.5% evaluation success at
-#: 120k frames where 32 plateaued near 71% (docs/training.md).
+#: and the OU scale (the paper gives neither) are ours: on navigation 64 updates per batch beat 32,
+#: and σ = 0.5 reached 99.8% evaluation success at 120k frames where σ = 0.3 gave 37% and
+#: σ = 0.15 gave 6% (docs/training.md); collision learns well at σ = 0.3.
 SCENARIO_DEFAULTS: dict[str, dict] = {
     "navigation": {
         "actor_hidden": [64, 64, 64],
@@ -169,6 +171,7 @@ SCENARIO_DEFAULTS: dict[str, dict] = {
         "lr_critic": 1e-2,
         "batch_size": 1024,
         "updates_per_batch": 64,
+        "ou_sigma": 0.5,
     },
     "collision": {
         "actor_hidden": [256, 256],
@@ -177,6 +180,7 @@ SCENARIO_DEFAULTS: dict[str, dict] = {
         "lr_critic": 1e-3,
         "batch_size": 512,
         "updates_per_batch": 64,
+        "ou_sigma": 0.3,
     },
 }
 

@@ -54,6 +54,7 @@ class ShipEnvBase(EnvBase):
         control_dt: float,
         physics_dt: float,
         max_steps: int,
+        compile_physics: bool = False,
         device: str | torch.device,
         dtype: torch.dtype,
         seed: int | None,
@@ -70,6 +71,9 @@ class ShipEnvBase(EnvBase):
         self.params = ship if isinstance(ship, ShipParams) else ShipParams.load(ship)
         self.model = MMG(self.params, dt=physics_dt)
         self.control_dt = float(control_dt)
+        self._physics = self.model.step
+        if compile_physics:  # one fused kernel per control step; same trajectories (a test)
+            self._physics = torch.compile(self.model.step, dynamic=True, fullgraph=True)
         self.max_steps = int(max_steps)
         self.dtype = dtype
         self.n_cruise = self_propulsion_revolutions(self.params, CRUISE_SPEED)
@@ -126,7 +130,7 @@ class ShipEnvBase(EnvBase):
         return delta_cmd, n_cmd
 
     def _advance_ships(self, delta_cmd: torch.Tensor, n_cmd: torch.Tensor) -> None:
-        self.ship_state = self.model.step(self.ship_state, delta_cmd, n_cmd, self.control_dt)
+        self.ship_state = self._physics(self.ship_state, delta_cmd, n_cmd, self.control_dt)
 
     def _start_ships(
         self,

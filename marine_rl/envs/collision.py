@@ -58,6 +58,7 @@ class CollisionConfig(EncounterConfig):
     ship: str = "usv7"
     control_dt: float = 4.0  # s
     physics_dt: float = 1.5  # s: RK4 substep (benchmarks/integrator_accuracy.py)
+    compile_physics: bool = False  # torch.compile the MMG control step (costs ~1 min at start)
     max_steps: int = 40
     goal_radius: float = 10.0  # m
     r_goal: float = 10.0
@@ -131,6 +132,7 @@ class ShipCollisionEnv(ShipEnvBase):
             ship=cfg.ship,
             control_dt=cfg.control_dt,
             physics_dt=cfg.physics_dt,
+            compile_physics=cfg.compile_physics,
             max_steps=cfg.max_steps,
             device=device,
             dtype=dtype,

@@ -18,7 +18,7 @@ from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
 from marine_rl.comm.channels import ChannelConfig, make_channel
 from marine_rl.envs.collision import CollisionConfig, ShipCollisionEnv
 from marine_rl.envs.navigation import NavigationConfig, ShipNavigationEnv
-from marine_rl.errors import ConfigError
+from marine_rl.errors import ConfigError, check_fields
 from marine_rl.paths import CONF_DIR
 
 #: name -> (env class, config schema, default channel)
@@ -46,13 +46,7 @@ def scenario_config(cfg: Mapping[str, Any]) -> tuple[str, NavigationConfig | Col
             f"scenario.name={name!r} is unknown: choose one of {', '.join(SCENARIOS)}"
         )
     schema = SCENARIOS[name][1]
-    allowed = [f.name for f in fields(schema)]
-    unknown = sorted(set(data) - set(allowed))
-    if unknown:
-        raise ConfigError(
-            f"scenario.{unknown[0]} is not a field of scenario '{name}': "
-            f"allowed {', '.join(allowed)}"
-        )
+    check_fields(data, schema, name)
     return name, schema(**data).validate()
 
 

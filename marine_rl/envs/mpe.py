@@ -32,7 +32,7 @@ from __future__ import annotations
 import os
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
@@ -49,7 +49,7 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
-from marine_rl.errors import ConfigError, check_range
+from marine_rl.errors import ConfigError, check_fields, check_range
 
 SCENARIO_NAME = "mpe_speaker_listener"
 GROUPS = ("speaker", "listener")
@@ -98,13 +98,7 @@ def mpe_config(cfg: Mapping[str, Any]) -> MPESpeakerListenerConfig:
     name = data.pop("name", SCENARIO_NAME)
     if name != SCENARIO_NAME:
         raise ConfigError(f"scenario.name={name!r}: this schema is for '{SCENARIO_NAME}'")
-    allowed = [f.name for f in fields(MPESpeakerListenerConfig)]
-    unknown = sorted(set(data) - set(allowed))
-    if unknown:
-        raise ConfigError(
-            f"scenario.{unknown[0]} is not a field of scenario '{SCENARIO_NAME}': "
-            f"allowed {', '.join(allowed)}"
-        )
+    check_fields(data, MPESpeakerListenerConfig, SCENARIO_NAME)
     return MPESpeakerListenerConfig(**data).validate()
 
 

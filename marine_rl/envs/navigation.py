@@ -59,6 +59,7 @@ class NavigationConfig:
     ship: str = "usv7"
     control_dt: float = 3.0  # s
     physics_dt: float = 1.5  # s: RK4 substep (benchmarks/integrator_accuracy.py)
+    compile_physics: bool = False  # torch.compile the MMG control step (costs ~1 min at start)
     max_steps: int = 25
     goal_radius: float = 10.0  # m
     r_goal: float = 10.0
@@ -132,6 +133,7 @@ class ShipNavigationEnv(ShipEnvBase):
             ship=cfg.ship,
             control_dt=cfg.control_dt,
             physics_dt=cfg.physics_dt,
+            compile_physics=cfg.compile_physics,
             max_steps=cfg.max_steps,
             device=device,
             dtype=dtype,

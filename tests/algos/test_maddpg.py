@@ -1,6 +1,5 @@
 """MADDPGLoss across heterogeneous groups, the Gumbel message head, learning (SPEC L1, L2, C3)."""
 
-import pytest
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -8,14 +7,6 @@ from marine_rl.algos.maddpg import MADDPG, MADDPGConfig, group_dims
 from marine_rl.algos.networks import GumbelMessageHead
 from marine_rl.envs.factory import load_conf, make_env
 from marine_rl.train import train
-
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
 
 
 def _batch(env, steps=6):
@@ -148,3 +139,28 @@ def test_maddpg_learns_navigation(tmp_path):
     after = train(_raw("navigation", 40_000), tmp_path)
     assert after["success_rate"] >= 0.30
     assert after["success_rate"] >= before["success_rate"] + 0.2
+
+
+def test_each_group_explores_with_its_own_ou_process():
+    # TorchRL's OU module keeps its state under fixed root keys; two groups must not share it
+    # (shared, the speaker's and the ship's first noise components correlated at ≈ 0.8).
+    algo, env = _algo()
+    with torch.no_grad():
+        td = env.rollout(200, algo.explore_policy, break_when_any_done=False)
+    a, b = (td[f"_ou_prev_noise_{g}"][..., 0].flatten() for g in ("speaker", "ships"))
+    corr = float(torch.corrcoef(torch.stack([a, b]))[0, 1])
+    # 8 envs x 200 steps, OU correlation time 1/θ ≈ 7 steps: ≥ 100 effective samples, so
+    # independent processes give |corr| ≲ 5 / sqrt(100) = 0.5
+    assert abs(corr) < 0.5
+
+
+def test_maddpg_learns_collision(tmp_path):
+    # 120k frames (≈ 1.5 min on one core). Untrained, no episode of 400 succeeds (return ≈ -34,
+    # ships end ≈ 54 m from their goals). Measured after training: 8% success, return -27.7,
+    # 42 m; seed 1: 50.5%, -12.3, 20 m. The default run (600k) reached 57% at 154k, 95.5% at 307k.
+    before = _untrained("collision", tmp_path)
+    after = train(_raw("collision", 120_000), tmp_path)
+    assert before["success_rate"] <= 0.01
+    assert after["success_rate"] >= 0.03  # ≥ 12 of 400 episodes
+    assert after["return_mean"] >= before["return_mean"] + 3.0
+    assert after["final_distance_mean"] <= before["final_distance_mean"] - 5.0

@@ -12,16 +12,6 @@ from marine_rl.envs.collision import ShipCollisionEnv
 from marine_rl.envs.navigation import ShipNavigationEnv
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    """Small batched ops run on one thread: with two OpenMP threads on a busy 2-vCPU machine
-    each op can stall for milliseconds (a rollout measured 70x slower). Results are identical."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 def first_episode(td):
     """(index of each env's first done step, the ``next`` data there) of a rollout ``[B, T]``."""
     done = td["next", "done"].squeeze(-1)

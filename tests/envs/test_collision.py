@@ -25,16 +25,6 @@ HEAD_ON_ONLY = {
 }
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    """Small batched ops run on one thread: with two OpenMP threads on a busy 2-vCPU machine
-    each op can stall for milliseconds (a rollout measured 70x slower). Results are identical."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 def random_actions(env, g: torch.Generator) -> torch.Tensor:
     spec = env.full_action_spec[ACTION]
     return 2 * torch.rand(spec.shape, generator=g, dtype=spec.dtype) - 1

@@ -21,14 +21,6 @@ from marine_rl.train import train
 SCENARIO = "mpe_speaker_listener"
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def _fixed_policy(n_envs: int, listener_dims: int = 2):
     listener = torch.tensor([0.3, -0.6] if listener_dims == 2 else [0.0, -1.0, 1.0, -1.0, 0.5])
 

@@ -16,16 +16,6 @@ SHIPS = ("ships", "observation")
 MSG_IN = ("ships", "message_in")
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    """Small batched ops run on one thread: with two OpenMP threads on a busy 2-vCPU machine
-    each op can stall for milliseconds (a rollout measured 70x slower). Results are identical."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 class RandomPolicy:
     """Uniform actions in [-1, 1] from its own generator (reproducible, independent of the env)."""
 

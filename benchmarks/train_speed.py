@@ -1,0 +1,158 @@
+"""Wall-clock time for MADDPG to reach evaluation-success thresholds (issue 6).
+
+Each case is one training on the scenario's defaults (``train()``, the code path of
+``python -m marine_rl.train``) with an evaluation every ``--eval-interval`` frames on 200 held-out
+episodes. The time to a threshold is the wall clock from the start of ``train()`` to the first
+evaluation at or above it, evaluations and checkpoints included. Also reported: frames and
+episodes used by then (beside the paper's budget), frames/s and gradient updates/s over the run,
+and the final 1000-episode evaluation.
+
+    python benchmarks/train_speed.py                      # both scenarios, seed 0, 1 thread
+    python benchmarks/train_speed.py --cases collision --device cuda
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+import yaml
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from marine_rl.algos.maddpg import MADDPGConfig
+from marine_rl.envs.factory import load_conf
+from marine_rl.train import train
+
+RESULTS_DIR = Path(__file__).resolve().parent / "results"
+#: thresholds on evaluation success, and the paper's training budget in episodes
+CASES = {
+    "navigation": {"thresholds": (0.84, 0.95), "paper_episodes": 2500},
+    "collision": {"thresholds": (0.79, 0.95), "paper_episodes": 5000},
+}
+
+
+def run_case(
+    scenario: str, seed: int, device: str, eval_interval: int, out: Path, frames: int | None
+) -> dict:
+    raw = {
+        "seed": seed,
+        "device": device,
+        "scenario": load_conf("scenario", scenario),
+        "algo": load_conf("algo", "maddpg"),
+        "channel": None,
+        "experiment": {
+            "frames": frames,
+            "eval_interval": eval_interval,
+            "checkpoint_interval": 10**9,
+            "progress": False,
+            "output_dir": str(out),
+        },
+    }
+    start = time.time()
+    final = train(raw, out)
+    wall = time.time() - start
+    events = EventAccumulator(str(out / "tb"), size_guidance={"scalars": 0})
+    events.Reload()
+    curve = [(e.step, e.value, e.wall_time - start) for e in events.Scalars("eval/success_rate")]
+    run_cfg = yaml.safe_load((out / "config.yaml").read_text())  # the resolved run config
+    max_steps = run_cfg["scenario"]["max_steps"]
+    num_envs = run_cfg["experiment"]["num_envs"]
+    frames = final["frames"]
+    per_batch = MADDPGConfig(**run_cfg["algo"]).resolved(scenario).updates_per_batch
+    updates = frames // (num_envs * max_steps) * per_batch
+    result = {
+        "scenario": scenario,
+        "seed": seed,
+        "device": device,
+        "num_envs": num_envs,
+        "frames": frames,
+        "wall_s": wall,
+        "frames_per_s": frames / wall,
+        "updates_per_s": updates / wall,
+        "updates": updates,
+        "paper_budget_episodes": CASES[scenario]["paper_episodes"],
+        "final_eval": {k: final[k] for k in ("episodes", "success_rate", "success_ci95")},
+        "curve": [{"frames": f, "success_rate": s, "wall_s": t} for f, s, t in curve],
+        "thresholds": {},
+    }
+    for level in CASES[scenario]["thresholds"]:
+        hit = next(((f, t) for f, s, t in curve if s >= level), None)
+        result["thresholds"][f"{level:.2f}"] = (
+            None
+            if hit is None
+            else {"wall_s": hit[1], "frames": hit[0], "episodes": hit[0] // max_steps}
+        )
+    return result
+
+
+def _markdown(rows: list[dict]) -> str:
+    lines = [
+        "# Training speed: MADDPG to evaluation-success thresholds",
+        "",
+        "`python benchmarks/train_speed.py`; wall clock from the start of training, evaluations "
+        "(200 episodes each) included. Episodes = frames / max_steps.",
+        "",
+        "| scenario | device | threshold | wall [min] | frames | episodes (paper budget) "
+        "| frames/s | updates/s | final success (1000 ep.) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        final = r["final_eval"]
+        for level, hit in r["thresholds"].items():
+            reached = (
+                f"{hit['wall_s'] / 60:.1f} | {hit['frames']} | {hit['episodes']}"
+                if hit
+                else f"not reached in {r['wall_s'] / 60:.1f} | > {r['frames']} | —"
+            )
+            lines.append(
+                f"| {r['scenario']} | {r['device']} | {float(level):.0%} | {reached} "
+                f"({r['paper_budget_episodes']}) | {r['frames_per_s']:.0f} "
+                f"| {r['updates_per_s']:.1f} | {final['success_rate']:.1%} "
+                f"[{final['success_ci95'][0]:.1%}, {final['success_ci95'][1]:.1%}] |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", default="navigation,collision")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--eval-interval", type=int, default=25_600)
+    parser.add_argument("--frames", type=int, default=None, help="default: the scenario's")
+    parser.add_argument("--out", type=Path, default=RESULTS_DIR)
+    args = parser.parse_args(argv)
+    rows = []
+    for scenario in args.cases.split(","):
+        if scenario not in CASES:
+            parser.error(f"--cases: {scenario!r} is unknown: choose from {', '.join(CASES)}")
+        with tempfile.TemporaryDirectory() as tmp:
+            rows.append(
+                run_case(
+                    scenario, args.seed, args.device, args.eval_interval, Path(tmp), args.frames
+                )
+            )
+        print(json.dumps(rows[-1]["thresholds"]), flush=True)
+    meta = {
+        "machine": platform.platform(),
+        "processor": platform.processor(),
+        "torch": torch.__version__,
+        "threads": 1,
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    suffix = "" if args.device == "cpu" else f"_{args.device}"
+    (args.out / f"train_speed{suffix}.json").write_text(
+        json.dumps({"meta": meta, "runs": rows}, indent=2) + "\n"
+    )
+    (args.out / f"train_speed{suffix}.md").write_text(_markdown(rows))
+    print(_markdown(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
