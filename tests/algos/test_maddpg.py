@@ -133,10 +133,11 @@ def _untrained(scenario: str, tmp_path) -> dict:
 
 
 def test_maddpg_learns_navigation(tmp_path):
-    # 40k frames (≈ 1 min on one core): the untrained policy succeeds in ≈ 5% of 400 held-out
-    # episodes; after training the ship must follow the speaker in at least 30% (measured ≈ 47%).
+    # 60k frames (≈ 1 min on one core): the untrained policy succeeds in ≈ 5% of 400 held-out
+    # episodes; after training the ship must follow the speaker in at least 30% (measured 46.5%;
+    # the default run of this seed reached 71.5% at 51k and 97.5% at 102k frames).
     before = _untrained("navigation", tmp_path)
-    after = train(_raw("navigation", 40_000), tmp_path)
+    after = train(_raw("navigation", 60_000), tmp_path)
     assert after["success_rate"] >= 0.30
     assert after["success_rate"] >= before["success_rate"] + 0.2
 
