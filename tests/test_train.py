@@ -215,3 +215,28 @@ def test_evaluate_cli_prints_json_and_takes_a_channel_override(tmp_path):
         timeout=60,
     )
     assert bad.returncode != 0 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_export_drops_the_buffer_and_evaluates_like_the_run(tmp_path):
+    from marine_rl.evaluate import main as evaluate_main
+    from marine_rl.export import export_run
+
+    run, model = tmp_path / "run", tmp_path / "model"
+    train(raw_config("navigation", "maddpg"), run)
+    export_run(run, model)
+    assert (model / "checkpoint.pt").stat().st_size < (run / "checkpoint.pt").stat().st_size
+    assert load_checkpoint(model)["buffer"] is None
+    assert (model / "config.yaml").is_file() and (model / "eval.json").is_file()
+    for target in (run, model):
+        assert evaluate_main([str(target), "episodes=20", "seed=5", "tag=check"]) == 0
+    same = [json.loads((d / "eval_check.json").read_text()) for d in (run, model)]
+    assert same[0] == same[1]
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no GPU")
+@pytest.mark.parametrize("scenario", ["navigation", "collision"])
+def test_smoke_training_on_cuda(tmp_path, scenario):
+    raw = raw_config(scenario, "maddpg")
+    raw["device"] = "cuda"
+    summary = train(raw, tmp_path)
+    assert summary["episodes"] == 32

@@ -1,0 +1,204 @@
+"""Regenerate RESULTS.md (and its figures) from the committed results under experiments/results/.
+
+    python experiments/make_results.py
+
+Every experiment of SPEC §X has a row. A row with no results file says so instead of a number.
+Intervals over training seeds are 95% percentile-bootstrap intervals of the mean (2000 resamples);
+with a single seed the row gives that run's 95% Wilson interval over its evaluation episodes.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from marine_rl.analysis.plots import learning_curves
+from marine_rl.analysis.stats import bootstrap_ci, iqm
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "experiments" / "results"
+FIGURES = RESULTS / "figures"
+
+#: id -> (paper figure, what, the paper's number, results file, command)
+EXPERIMENTS = {
+    "X1": (
+        "Fig. 3b",
+        "navigation N=1, success by algorithm and channel",
+        "MADDPG 84.2%, blocked < 5%",
+        "python experiments/seeds.py X1 --scenario navigation --algos maddpg,iddpg,mappo; "
+        "... --algos maddpg --channel blocked",
+    ),
+    "X2": (
+        "Fig. 3e",
+        "navigation trained under BSC P_e / AWGN σ²: success",
+        "falls with P_e",
+        "not scripted yet",
+    ),
+    "X3": (
+        "Fig. 3f",
+        "BSC policies tested across P_e: steps to goal",
+        "rises with P_e",
+        "not scripted yet",
+    ),
+    "X4": (
+        "Fig. 3g",
+        "AWGN policies tested across SNR: steps to goal",
+        "≈ 12.5 at 20 dB, failure below ≈ 5.8 dB",
+        "not scripted yet",
+    ),
+    "X5": (
+        "Fig. 3h",
+        "speaker message values per noise level, 12 seeds",
+        "distributions",
+        "not scripted yet",
+    ),
+    "X6": (
+        "Fig. 4c",
+        "collision N=2 (AWGN 10 dB), success by algorithm",
+        "MADDPG 79.3%, DDPG 52.7%",
+        "python experiments/seeds.py X6 --scenario collision --algos maddpg,iddpg,mappo",
+    ),
+    "X7": (
+        "Fig. 4i",
+        "collision success per encounter (MADDPG)",
+        "head-on 79.8, crossing 77.3, overtaking 83.4%",
+        "from X6",
+    ),
+    "X8": (
+        "Fig. 4f,g,j",
+        "cooperative vs non-cooperative: success and travel t-tests",
+        "success p > 0.05; travel 13% shorter, significant",
+        "not scripted yet",
+    ),
+    "X9": (
+        "§5.3",
+        "bow crossing: threshold on abs(R_a − R_b) without manoeuvring",
+        "23.7 m",
+        "not scripted yet",
+    ),
+    "X10": (
+        "Fig. 4h,k,l",
+        "message norm vs step / distance to the meeting point",
+        "positive slope; norms saturate near √3 after the meeting",
+        "python experiments/x10_messages.py models/collision_maddpg",
+    ),
+    "X11": ("beyond", "collision with N = 3, 4, 6 ships", "—", "not scripted yet"),
+    "X12": (
+        "beyond",
+        "MADDPG on mpe_speaker_listener: target reach",
+        "≈ 84% (Lowe et al. 2017)",
+        "python experiments/seeds.py X12 --scenario mpe_speaker_listener ...",
+    ),
+}
+PAPER_FINAL = {"X1": {"maddpg": 0.842, "maddpg_blocked": 0.05}, "X6": {"maddpg": 0.793}}
+
+
+def _load(exp: str) -> list[dict] | None:
+    path = RESULTS / f"{exp}.json"
+    return json.loads(path.read_text())["runs"] if path.is_file() else None
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f}%"
+
+
+def summarise(runs: list[dict], key: str = "success_rate") -> dict[str, dict]:
+    """Per run name: seeds, per-seed values, mean, IQM, interval, episodes per evaluation."""
+    by_name: dict[str, list[dict]] = defaultdict(list)
+    for r in runs:
+        by_name[r["name"]].append(r)
+    out = {}
+    for name, rs in sorted(by_name.items()):
+        values = np.array([r["final"][key] for r in rs])
+        if len(rs) > 1:
+            ci = bootstrap_ci(values)
+        else:
+            ci = tuple(rs[0]["final"].get("success_ci95", (np.nan, np.nan)))
+        out[name] = {
+            "seeds": [r["seed"] for r in rs],
+            "values": values.tolist(),
+            "mean": float(values.mean()),
+            "iqm": iqm(values),
+            "ci": ci,
+            "episodes": rs[0]["final"]["episodes"],
+        }
+    return out
+
+
+def _cell(s: dict) -> str:
+    seeds = ", ".join(_pct(v) for v in s["values"])
+    return (
+        f"{_pct(s['mean'])} [{_pct(s['ci'][0])}, {_pct(s['ci'][1])}], IQM {_pct(s['iqm'])} "
+        f"(seeds {', '.join(map(str, s['seeds']))}: {seeds}; {s['episodes']} episodes each)"
+    )
+
+
+def rows() -> list[str]:
+    lines = []
+    for exp, (fig, what, paper, command) in EXPERIMENTS.items():
+        source = "X6" if exp == "X7" else exp
+        runs = _load(source)
+        figure = ""
+        if runs is None:
+            ours = f"not run yet ({command})"
+        elif exp == "X10":
+            parts = []
+            for r in runs:
+                reg = r["regression_before_meeting"]
+                parts.append(
+                    f"{Path(r['policy']).name}: norm vs distance to P before the meeting slope "
+                    f"{reg['slope_per_m']:.4f}/m (r = {reg['r']:.2f}, p = {reg['p']:.1g}, "
+                    f"{reg['samples']} samples); mean norm {r['norm_before_meeting_mean']:.2f} "
+                    f"before, {r['norm_after_meeting_mean']:.2f} after the meeting; all three "
+                    f"elements beyond ±0.9 in {_pct(r['saturated_after_meeting'])} of messages "
+                    f"after it ({r['episodes']} episodes)"
+                )
+            ours = "<br>".join(parts)
+            figure = f"![{exp}](experiments/results/figures/{exp}.png)"
+        elif exp == "X7":
+            parts = []
+            for kind in ("head_on", "crossing", "overtaking"):
+                rates = [
+                    r["final"]["success_by_encounter"][kind]["rate"]
+                    for r in runs
+                    if r["name"] == "maddpg"
+                ]
+                parts.append(f"{kind} {_pct(float(np.mean(rates)))}")
+            ours = ", ".join(parts) + f" (MADDPG, {len(rates)} seed(s))"
+        else:
+            stats = summarise(runs)
+            ours = "<br>".join(f"**{name}**: {_cell(s)}" for name, s in stats.items())
+            if any(r["curve"] for r in runs):
+                path = learning_curves(
+                    runs, FIGURES / f"{exp}.png", f"{exp} ({fig}): {what}", PAPER_FINAL.get(exp)
+                )
+                figure = f"![{exp}]({path.relative_to(ROOT)})"
+        lines.append(f"| {exp} | {fig} | {what} | {ours} | {paper} | {figure} |")
+    return lines
+
+
+def main() -> int:
+    text = [
+        "# Results",
+        "",
+        "Regenerated by `python experiments/make_results.py` from `experiments/results/*.json`;"
+        " runs by `experiments/seeds.py` on the defaults, evaluated by the deterministic policy on"
+        " held-out seeds. Means over training seeds with 95% bootstrap intervals and the IQM; a"
+        " single seed shows its Wilson interval over the evaluation episodes. Where ours differs"
+        " from the paper, docs/training.md gives the measured reason.",
+        "",
+        "| id | paper | experiment | ours | paper's value | figure |",
+        "|---|---|---|---|---|---|",
+        *rows(),
+        "",
+    ]
+    (ROOT / "RESULTS.md").write_text("\n".join(text))
+    print("\n".join(text))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

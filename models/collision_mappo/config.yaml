@@ -1,0 +1,70 @@
+seed: 0
+device: cpu
+scenario:
+  name: collision
+  r1: 45.0
+  r2: 90.0
+  weight_head_on: 1.0
+  weight_crossing: 1.0
+  weight_overtaking: 1.0
+  speed: 1.179
+  overtaken_speed_ratio_min: 0.55
+  overtaken_speed_ratio_max: 0.7
+  goal_distance: 30.0
+  radius_jitter: 4.0
+  bow_crossing_prob: 0.25
+  heading_jitter_deg: 1.0
+  head_on_jitter_deg: 3.0
+  crossing_course_min_deg: 45.0
+  crossing_course_max_deg: 135.0
+  overtaking_course_jitter_deg: 10.0
+  n_ships: 2
+  message_dim: 3
+  cooperative: true
+  ship: usv7
+  control_dt: 4.0
+  physics_dt: 1.5
+  compile_physics: false
+  max_steps: 40
+  goal_radius: 10.0
+  r_goal: 10.0
+  lambda_goal: -0.01
+  r_colregs: 0.2
+  turn_threshold_deg: 1.0
+  r_collision: 10.0
+  collision_distance: null
+  end_on_collision: true
+algo:
+  name: mappo
+  actor_hidden:
+  - 64
+  - 64
+  critic_hidden:
+  - 128
+  - 128
+  lr: 0.005
+  clip_epsilon: 0.2
+  entropy_coeff: 0.001
+  critic_coeff: 1.0
+  loss_critic_type: l2
+  gamma: 0.95
+  lmbda: 0.95
+  epochs: 10
+  minibatch_size: 400
+  max_grad_norm: 1.0
+  normalize_advantage: true
+  value_norm: true
+  init_scale: 1.0
+  share_params: true
+channel: null
+experiment:
+  frames: 600000
+  num_envs: 64
+  eval_interval: 50000
+  eval_episodes: 200
+  final_eval_episodes: 1000
+  eval_seed: 10000
+  checkpoint_interval: 50000
+  threads: 1
+  progress: false
+  output_dir: runs/col_mappo_s0
