@@ -170,9 +170,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--profile-size", type=int, default=None, help="num_envs profiled (4096)")
     p.add_argument("--no-profile", action="store_true", help="skip the one-step profile")
     p.add_argument(
-        "--compile",
-        action="store_true",
-        help="also time our envs with compile_physics=True (compiles once per size, ~1 min each)",
+        "--compile-sizes",
+        type=_parse_sizes,
+        default=[],
+        help="also time our envs with compile_physics=True at these sizes (~1 min to compile each)",
     )
     p.add_argument("--no-peers", action="store_true", help="skip VMAS and MPE2")
     p.add_argument("--seed", type=int, default=0)
@@ -935,7 +936,7 @@ def main(argv: list[str] | None = None) -> int:
                 step = torchrl_stepper(make_ours(kind, b, device, args.seed, None), args.seed)
                 record(names[kind], "bare (no channel)", timer.time_one(step, b, episode[kind]))
                 del step
-                if args.compile:
+                if b in args.compile_sizes:
                     env = make_ours(kind, b, device, args.seed, None, compile_physics=True)
                     step = torchrl_stepper(env, args.seed)
                     record(
