@@ -801,7 +801,8 @@ def to_markdown(report: dict) -> str:
         f"{report['settings']['retries']} times); `*` marks a point where a block stayed "
         "contended (see `others_cores_per_block` in the JSON).",
         "Note: one step of ours simulates 3 s (navigation) or 4 s (collision) of MMG "
-        "hydrodynamics with 12 / 16 RK4 substeps of 0.25 s per ship; one step of VMAS/MPE "
+        "hydrodynamics with 2 × 1.5 s / 3 × 1.33 s RK4 substeps per ship (error against the "
+        "0.05 s reference: `integrator_accuracy.md`); one step of VMAS/MPE "
         "simulates 0.1 s of point-mass physics (one Euler substep).",
         "",
         "| env | interface | num_envs | ms / step | CPU ms / step | env-steps/s "
