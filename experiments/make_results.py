@@ -77,7 +77,7 @@ EXPERIMENTS = {
         "§5.3",
         "bow crossing: threshold on abs(R_a − R_b) without manoeuvring",
         "23.7 m",
-        "not scripted yet",
+        "python experiments/x9_bow_crossing.py models/collision_maddpg",
     ),
     "X10": (
         "Fig. 4h,k,l",
@@ -90,15 +90,38 @@ EXPERIMENTS = {
         "beyond",
         "MADDPG on mpe_speaker_listener: target reach",
         "≈ 84% (Lowe et al. 2017)",
-        "python experiments/seeds.py X12 --scenario mpe_speaker_listener ...",
+        "python experiments/seeds.py X12 --scenario mpe_speaker_listener --tag lr5e-4 --set "
+        "algo.lr_actor=5e-4 algo.lr_critic=1e-3 algo.ou_sigma=0.3 experiment.frames=300000",
     ),
+}
+#: where ours differs from the paper, and the measurement that explains it
+NOTES = {
+    "X1": "Blocked channel: the success rule (target reached within 25 steps, SPEC N4) lets a "
+    "ship that hears nothing tour the landmarks; the first landmark it reaches is the target in "
+    "only 1 − wrong_landmark_first of the episodes (33.6% for seed 0, i.e. chance, against 98.4% "
+    "with the channel), see docs/training.md. Seed spread: seeds whose actors saturated (all "
+    "actions ±1, a frozen policy) before the logit penalty are reported in docs/training.md.",
+    "X6": "Ours is above the paper's 79.3%: r_goal is paid once on arrival (the paper's per-step "
+    "form let MADDPG farm it, docs/scenarios.md), and each group has its own OU process.",
+    "X9": "Our ships always manoeuvre (median course change 33–39° before the closest approach at "
+    "every abs(R_a − R_b)): the learned convention turns early, so no bow-crossing threshold "
+    "appears.",
+    "X10": "As in the paper the norm is smallest near the meeting point and the slope on the "
+    "distance to P is positive (weak: r = 0.09); unlike the paper the messages do not saturate "
+    "after the meeting.",
+    "X12": "The speaker–listener protocol did not form within 300k frames (mean final distance "
+    "0.26 against the MADDPG paper's 0.133); the defaults (σ = 0.5, navigation's learning rates) "
+    "collapsed after 50k frames.",
 }
 PAPER_FINAL = {"X1": {"maddpg": 0.842, "maddpg_blocked": 0.05}, "X6": {"maddpg": 0.793}}
 
 
 def _load(exp: str) -> list[dict] | None:
     path = RESULTS / f"{exp}.json"
-    return json.loads(path.read_text())["runs"] if path.is_file() else None
+    if not path.is_file():
+        return None
+    data = json.loads(path.read_text())
+    return data.get("runs", [data])
 
 
 def _pct(x: float) -> str:
@@ -158,6 +181,25 @@ def rows() -> list[str]:
                 )
             ours = "<br>".join(parts)
             figure = f"![{exp}](experiments/results/figures/{exp}.png)"
+        elif exp == "X9":
+            r = json.loads((RESULTS / "X9.json").read_text())
+            turns = ", ".join(
+                f"{b['dr_low']:.0f}–{b['dr_low'] + 5:.0f} m: {b['max_turn_deg_median']:.0f}°"
+                for b in r["bins"]
+                if b["episodes"] >= 20
+            )
+            where = (
+                "no threshold: no episode crossed without a course change above "
+                f"{r['max_turn_deg']:g}°"
+                if r["threshold_m"] is None
+                else f"{r['threshold_m']:.1f} m [{r['threshold_ci95_m'][0]:.1f}, "
+                f"{r['threshold_ci95_m'][1]:.1f}]"
+            )
+            ours = (
+                f"{where} ({r['episodes']} head-on/crossing episodes); median largest course "
+                f"change before the closest approach by abs(R_a − R_b): {turns}"
+            )
+            figure = f"![{exp}](experiments/results/figures/{exp}.png)"
         elif exp == "X7":
             parts = []
             for kind in ("head_on", "crossing", "overtaking"):
@@ -193,6 +235,10 @@ def main() -> int:
         "| id | paper | experiment | ours | paper's value | figure |",
         "|---|---|---|---|---|---|",
         *rows(),
+        "",
+        "## Where ours differs",
+        "",
+        *[f"- **{exp}.** {text}" for exp, text in NOTES.items()],
         "",
     ]
     (ROOT / "RESULTS.md").write_text("\n".join(text))

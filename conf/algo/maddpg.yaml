@@ -19,3 +19,4 @@ noise_end: 0.1
 noise_anneal_frames: null
 grad_clip: 1.0
 action_penalty: 0.001
+logit_penalty: null     # pre-squash output penalty; null = scenario default

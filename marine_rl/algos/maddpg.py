@@ -42,11 +42,13 @@ class MADDPGLoss(LossModule):
         critics: Mapping[str, TensorDictModuleBase],
         gamma: float = 0.95,
         action_penalty: float = 0.0,
+        logit_penalty: float = 0.0,
     ):
         super().__init__()
         self.groups = list(actors)
         self.gamma = float(gamma)
         self.action_penalty = float(action_penalty)
+        self.logit_penalty = float(logit_penalty)
         with warnings.catch_warnings():  # per-group names cannot be class annotations
             warnings.filterwarnings("ignore", message="The name .* wasn't part of the annotations")
             for g in self.groups:
@@ -89,6 +91,8 @@ class MADDPGLoss(LossModule):
             loss = -q_pi.mean()
             if self.action_penalty:
                 loss = loss + self.action_penalty * acted.get((g, "action")).pow(2).mean()
+            if self.logit_penalty:  # pre-squash, as Lowe et al.: keeps tanh out of saturation
+                loss = loss + self.logit_penalty * acted.get((g, "action_logits")).pow(2).mean()
             out[f"loss_actor_{g}"] = loss
         return TensorDict(out, batch_size=[])
 
@@ -119,7 +123,8 @@ class MADDPGConfig:
     noise_end: float = 0.1
     noise_anneal_frames: int | None = None  # ... over this many frames (None: 60% of the run)
     grad_clip: float = 1.0
-    action_penalty: float = 1e-3
+    action_penalty: float = 1e-3  # on the actions in [-1, 1]
+    logit_penalty: float | None = None  # on the pre-squash outputs (None: scenario default)
 
     def validate(self) -> MADDPGConfig:
         """Raise :class:`ConfigError` naming the first bad field."""
@@ -144,6 +149,8 @@ class MADDPGConfig:
         check_range("algo.noise_end", self.noise_end, 0.0, None)
         check_range("algo.grad_clip", self.grad_clip, 0.0, None, low_inclusive=False)
         check_range("algo.action_penalty", self.action_penalty, 0.0, None)
+        if self.logit_penalty is not None:
+            check_range("algo.logit_penalty", self.logit_penalty, 0.0, None)
         for field_name in ("actor_hidden", "critic_hidden"):
             value = getattr(self, field_name)
             if value is not None and (not value or any(int(w) < 1 for w in value)):
@@ -172,6 +179,7 @@ SCENARIO_DEFAULTS: dict[str, dict] = {
         "batch_size": 1024,
         "updates_per_batch": 64,
         "ou_sigma": 0.5,
+        "logit_penalty": 1e-3,
     },
     "collision": {
         "actor_hidden": [256, 256],
@@ -181,6 +189,7 @@ SCENARIO_DEFAULTS: dict[str, dict] = {
         "batch_size": 512,
         "updates_per_batch": 64,
         "ou_sigma": 0.3,
+        "logit_penalty": 0.0,
     },
 }
 
@@ -268,7 +277,13 @@ class MADDPG:
                 for g, noise in zip(self.groups, self.noise, strict=True)
             ]
         )
-        self.loss = MADDPGLoss(actors, critics, gamma=cfg.gamma, action_penalty=cfg.action_penalty)
+        self.loss = MADDPGLoss(
+            actors,
+            critics,
+            gamma=cfg.gamma,
+            action_penalty=cfg.action_penalty,
+            logit_penalty=cfg.logit_penalty,
+        )
         self.target_updater = SoftUpdate(self.loss, tau=cfg.tau)
         self.actor_params = [
             p

@@ -79,6 +79,9 @@ def make_actor(
 ) -> TensorDictSequential:
     """Deterministic actor ``(group, observation|message_in) → (group, action)``.
 
+    Also writes the pre-squash outputs ``(group, "action_logits")`` (what MADDPG's logit penalty
+    regularises).
+
     ``message_dim`` is the size of ``message_in`` (0: the group hears nothing). The network is
     shared by the agents of the group (``share_params``) or one per agent (vmapped).
     """
@@ -101,9 +104,10 @@ def make_actor(
     return TensorDictSequential(
         TensorDictModule(_Concat(), in_keys=in_keys, out_keys=[(group, "actor_input")]),
         TensorDictModule(
-            nn.Sequential(net, head), in_keys=[(group, "actor_input")], out_keys=[(group, "action")]
+            net, in_keys=[(group, "actor_input")], out_keys=[(group, "action_logits")]
         ),
-        selected_out_keys=[(group, "action")],
+        TensorDictModule(head, in_keys=[(group, "action_logits")], out_keys=[(group, "action")]),
+        selected_out_keys=[(group, "action_logits"), (group, "action")],
     )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.optimize
 import scipy.stats
 
 
@@ -65,3 +66,18 @@ def bootstrap_ci(
     alpha = (1.0 - confidence) / 2.0
     low, high = np.quantile(stats, [alpha, 1.0 - alpha])
     return float(low), float(high)
+
+
+def logistic_threshold(x, y) -> dict[str, float]:
+    """Fit P(y = 1 | x) = σ(a + b·x) by maximum likelihood; return a, b and the x where the
+    probability crosses 1/2 (−a / b)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    scale = x.std() or 1.0
+
+    def nll(w):
+        z = w[0] + w[1] * x / scale
+        return float(np.sum(np.logaddexp(0.0, z) - y * z))
+
+    w = scipy.optimize.minimize(nll, np.zeros(2), method="BFGS").x
+    a, b = float(w[0]), float(w[1] / scale)
+    return {"a": a, "b": b, "threshold": -a / b if b else float("nan")}

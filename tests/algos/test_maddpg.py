@@ -1,5 +1,6 @@
 """MADDPGLoss across heterogeneous groups, the Gumbel message head, learning (SPEC L1, L2, C3)."""
 
+import pytest
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -134,8 +135,8 @@ def _untrained(scenario: str, tmp_path) -> dict:
 
 def test_maddpg_learns_navigation(tmp_path):
     # 60k frames (≈ 1 min on one core): the untrained policy succeeds in ≈ 5% of 400 held-out
-    # episodes; after training the ship must follow the speaker in at least 30% (measured 46.5%;
-    # the default run of this seed reached 71.5% at 51k and 97.5% at 102k frames).
+    # episodes; after training the ship must follow the speaker in at least 30% (measured 91%;
+    # 46.5% before the logit penalty).
     before = _untrained("navigation", tmp_path)
     after = train(_raw("navigation", 60_000), tmp_path)
     assert after["success_rate"] >= 0.30
@@ -165,3 +166,21 @@ def test_maddpg_learns_collision(tmp_path):
     assert after["success_rate"] >= 0.03  # ≥ 12 of 400 episodes
     assert after["return_mean"] >= before["return_mean"] + 3.0
     assert after["final_distance_mean"] <= before["final_distance_mean"] - 5.0
+
+
+def test_logit_penalty_pulls_a_saturated_actor_back():
+    # A navigation seed ended with every action at ±1 (tanh saturated, gradients ≈ 0, a frozen
+    # policy). The logit penalty acts on the pre-squash outputs, so its gradient survives.
+    grads = {}
+    for penalty in (0.0, 1e-3):
+        torch.manual_seed(0)
+        env = make_env("navigation", "perfect", num_envs=8, seed=0)
+        algo = MADDPG(MADDPGConfig(logit_penalty=penalty), env, "navigation", total_frames=1000)
+        bias = [p for p in algo.loss.actor_ships_params.values(True, True) if p.ndim == 1][-1]
+        with torch.no_grad():
+            bias.fill_(20.0)  # tanh(20) = 1 - 8e-18: saturated
+            batch = env.rollout(6, algo.explore_policy, break_when_any_done=False).reshape(-1)
+        algo.loss(batch)["loss_actor_ships"].backward()
+        grads[penalty] = bias.grad.abs().max().item()
+    assert grads[0.0] < 1e-10
+    assert grads[1e-3] == pytest.approx(2 * 1e-3 * 20.0 / 2, rel=0.05)  # d/db mean(b²) per dim

@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from marine_rl.analysis.stats import bootstrap_ci, iqm, welch_t_test, wilson_interval
+from marine_rl.analysis.stats import (
+    bootstrap_ci,
+    iqm,
+    logistic_threshold,
+    welch_t_test,
+    wilson_interval,
+)
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
@@ -49,3 +55,13 @@ def test_stratified_bootstrap_keeps_strata_sizes():
 def test_wilson_interval_known_value():
     low, high = wilson_interval(81, 263)  # Newcombe (1998) example: 0.2553–0.3662
     assert low == pytest.approx(0.2553, abs=1e-4) and high == pytest.approx(0.3662, abs=1e-4)
+
+
+def test_logistic_threshold_recovers_a_known_crossing():
+    rng = np.random.default_rng(1)
+    x = rng.uniform(0, 50, 4000)
+    p = 1 / (1 + np.exp(-(x - 23.7) / 2.0))  # crosses 1/2 at 23.7, slope 0.5 per unit
+    fit = logistic_threshold(x, rng.uniform(size=x.size) < p)
+    # 4000 samples: the MLE of the crossing point has an sd of ≈ 0.15 here
+    assert fit["threshold"] == pytest.approx(23.7, abs=0.75)
+    assert fit["b"] == pytest.approx(0.5, rel=0.2)
