@@ -5,7 +5,8 @@ Each case is one training on the scenario's defaults (``train()``, the code path
 episodes. The time to a threshold is the wall clock from the start of ``train()`` to the first
 evaluation at or above it, evaluations and checkpoints included. Also reported: frames and
 episodes used by then (beside the paper's budget), frames/s and gradient updates/s over the run,
-and the final 1000-episode evaluation.
+and the final 1000-episode evaluation. Rows of scenarios not in ``--cases`` are kept from the
+existing results file.
 
     python benchmarks/train_speed.py                      # both scenarios, seed 0, 1 thread
     python benchmarks/train_speed.py --cases collision --device cuda
@@ -146,9 +147,12 @@ def main(argv: list[str] | None = None) -> int:
     }
     args.out.mkdir(parents=True, exist_ok=True)
     suffix = "" if args.device == "cpu" else f"_{args.device}"
-    (args.out / f"train_speed{suffix}.json").write_text(
-        json.dumps({"meta": meta, "runs": rows}, indent=2) + "\n"
-    )
+    path = args.out / f"train_speed{suffix}.json"
+    if path.is_file():  # keep the other scenarios' rows of an earlier run
+        earlier = json.loads(path.read_text())["runs"]
+        rows = [r for r in earlier if r["scenario"] not in args.cases.split(",")] + rows
+        rows.sort(key=lambda r: list(CASES).index(r["scenario"]))
+    path.write_text(json.dumps({"meta": meta, "runs": rows}, indent=2) + "\n")
     (args.out / f"train_speed{suffix}.md").write_text(_markdown(rows))
     print(_markdown(rows))
     return 0

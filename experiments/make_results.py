@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from marine_rl.analysis.plots import learning_curves
-from marine_rl.analysis.stats import bootstrap_ci, iqm
+from marine_rl.analysis.stats import bootstrap_ci, iqm, welch_t_test
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
@@ -71,7 +71,8 @@ EXPERIMENTS = {
         "Fig. 4f,g,j",
         "cooperative vs non-cooperative: success and travel t-tests",
         "success p > 0.05; travel 13% shorter, significant",
-        "not scripted yet",
+        "python experiments/seeds.py X8 --scenario collision --tag noncoop "
+        "--set scenario.cooperative=false (cooperative arm: X6 MADDPG)",
     ),
     "X9": (
         "§5.3",
@@ -181,6 +182,31 @@ def rows() -> list[str]:
                 )
             ours = "<br>".join(parts)
             figure = f"![{exp}](experiments/results/figures/{exp}.png)"
+        elif exp == "X8":
+            coop = [r["final"] for r in (_load("X6") or []) if r["name"] == "maddpg"]
+            non = [r["final"] for r in runs]
+            if len(coop) < 2 or len(non) < 2:
+                ours = "needs ≥ 2 seeds in each arm"
+            else:
+                parts = []
+                for key, label in (
+                    ("success_rate", "success"),
+                    ("total_path_length_mean", "total travel [m]"),
+                ):
+                    a = np.array([f[key] for f in coop])
+                    b = np.array([f[key] for f in non])
+                    t = welch_t_test(a, b)
+                    parts.append(
+                        f"{label}: cooperative {a.mean():.3g} vs non-cooperative {b.mean():.3g} "
+                        f"(Welch over seeds {len(a)} vs {len(b)}: t = {t['t']:.2f}, "
+                        f"p = {t['p']:.2g})"
+                    )
+                a = np.mean([f["total_path_length_mean"] for f in coop])
+                b = np.mean([f["total_path_length_mean"] for f in non])
+                parts.append(
+                    f"cooperative travel {100 * (a / b - 1):+.1f}% against non-cooperative"
+                )
+                ours = "; ".join(parts)
         elif exp == "X9":
             r = json.loads((RESULTS / "X9.json").read_text())
             turns = ", ".join(

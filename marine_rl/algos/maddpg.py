@@ -166,10 +166,12 @@ class MADDPGConfig:
         return replace(self, **values)
 
 
-#: Paper Table 1 network sizes, learning rates and batch sizes per scenario. Updates per batch
-#: and the OU scale (the paper gives neither) are ours: on navigation 64 updates per batch beat 32,
-#: and σ = 0.5 reached 99.8% evaluation success at 120k frames where σ = 0.3 gave 37% and
-#: σ = 0.15 gave 6% (docs/training.md); collision learns well at σ = 0.3.
+#: Paper Table 1 network sizes, learning rates and batch sizes per scenario. Updates per batch,
+#: the OU scale and the logit penalty (the paper gives none of them) are ours, measured on
+#: navigation (docs/training.md): 64 updates per batch beat 32; σ = 0.5 reached 99.8% evaluation
+#: success at 120k frames where σ = 0.3 gave 37% and σ = 0.15 gave 6% (seed 0); without a logit
+#: penalty seeds 1 and 2 saturated every action at ±1 (a frozen policy, 47% and 10%), with 1e-3
+#: they reached 94.5% and 89% at 150k frames. Collision learns well without it (σ = 0.3).
 SCENARIO_DEFAULTS: dict[str, dict] = {
     "navigation": {
         "actor_hidden": [64, 64, 64],
