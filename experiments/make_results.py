@@ -99,11 +99,15 @@ EXPERIMENTS = {
 NOTES = {
     "X1": "Blocked channel: the success rule (target reached within 25 steps, SPEC N4) lets a "
     "ship that hears nothing tour the landmarks; the first landmark it reaches is the target in "
-    "only 1 − wrong_landmark_first of the episodes (33.6% for seed 0, i.e. chance, against 98.4% "
-    "with the channel), see docs/training.md. Seed spread: seeds whose actors saturated (all "
-    "actions ±1, a frozen policy) before the logit penalty are reported in docs/training.md.",
+    "1 − wrong_landmark_first = 34.1% of the episodes (chance), against 97–99% with the channel "
+    "(docs/training.md). Without the logit penalty (now a navigation default) seeds 1 and 2 froze "
+    "with saturated actors at 47% and 10%.",
     "X6": "Ours is above the paper's 79.3%: r_goal is paid once on arrival (the paper's per-step "
     "form let MADDPG farm it, docs/scenarios.md), and each group has its own OU process.",
+    "X8": "Success agrees with the paper (no significant difference). Total travel does not: the "
+    "cooperative ships travel 0.7% less, not significantly (5 seeds per arm), where the paper "
+    "reports 13% less. Each ship sails ≈ 100 m, and the give-way ship's learned detour is small "
+    "against that in both modes; the paper's test was over episodes, ours is over training seeds.",
     "X9": "Our ships always manoeuvre (median course change 33–39° before the closest approach at "
     "every abs(R_a − R_b)): the learned convention turns early, so no bow-crossing threshold "
     "appears.",

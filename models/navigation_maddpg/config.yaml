@@ -40,6 +40,7 @@ algo:
   noise_anneal_frames: null
   grad_clip: 1.0
   action_penalty: 0.001
+  logit_penalty: null
 channel: null
 experiment:
   frames: 400000
@@ -51,4 +52,4 @@ experiment:
   checkpoint_interval: 50000
   threads: 1
   progress: false
-  output_dir: runs/nav_maddpg_s0
+  output_dir: /work/main/runs/X1/maddpg_s0
