@@ -106,8 +106,8 @@ NOTES = {
     "form let MADDPG farm it, docs/scenarios.md), and each group has its own OU process.",
     "X8": "Success agrees with the paper (no significant difference). Total travel does not: the "
     "cooperative ships travel 0.7% less, not significantly (5 seeds per arm), where the paper "
-    "reports 13% less. Each ship sails ≈ 100 m, and the give-way ship's learned detour is small "
-    "against that in both modes; the paper's test was over episodes, ours is over training seeds.",
+    "reports 13% less; each ship sails ≈ 103 m on average in both modes. The paper's test was "
+    "over episodes, ours is over training seeds.",
     "X9": "Our ships always manoeuvre (median course change 33–39° before the closest approach at "
     "every abs(R_a − R_b)): the learned convention turns early, so no bow-crossing threshold "
     "appears.",
