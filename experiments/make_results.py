@@ -35,7 +35,8 @@ EXPERIMENTS = {
         "Fig. 3e",
         "navigation trained under BSC P_e / AWGN σ²: success",
         "falls with P_e",
-        "not scripted yet",
+        "python experiments/seeds.py X2 --scenario navigation --channel bsc --tag pe0.1 "
+        "--set channel.p_e=0.1 (and p_e = 0, 0.2, 0.3); AWGN sweep not run yet",
     ),
     "X3": (
         "Fig. 3f",
@@ -47,7 +48,9 @@ EXPERIMENTS = {
         "Fig. 3g",
         "AWGN policies tested across SNR: steps to goal",
         "≈ 12.5 at 20 dB, failure below ≈ 5.8 dB",
-        "not scripted yet",
+        "python experiments/channel_sweep.py X4 --channel awgn --field snr_db --values "
+        "0,2.5,5,7.5,10,15,20 --episodes 500 runs/X1/maddpg_s{0..4} (perfect-channel policies; "
+        "AWGN-trained ones not run yet)",
     ),
     "X5": (
         "Fig. 3h",
@@ -102,6 +105,9 @@ NOTES = {
     "1 − wrong_landmark_first = 34.1% of the episodes (chance), against 97–99% with the channel "
     "(docs/training.md). Without the logit penalty (now a navigation default) seeds 1 and 2 froze "
     "with saturated actors at 47% and 10%.",
+    "X4": "Our perfect-channel navigation policies need ≈ 13.7 steps at 20 dB (paper ≈ 12.5: our "
+    "calibrated PID needs 13.0) and degrade gracefully to ≈ 16 steps at 0 dB with no failure "
+    "cliff, where the paper's fail below ≈ 5.8 dB.",
     "X6": "Ours is above the paper's 79.3%: r_goal is paid once on arrival (the paper's per-step "
     "form let MADDPG farm it, docs/scenarios.md), and each group has its own OU process.",
     "X8": "Success agrees with the paper (no significant difference). Total travel does not: the "
@@ -211,6 +217,22 @@ def rows() -> list[str]:
                     f"cooperative travel {100 * (a / b - 1):+.1f}% against non-cooperative"
                 )
                 ours = "; ".join(parts)
+        elif exp in ("X3", "X4"):
+            data = json.loads((RESULTS / f"{exp}.json").read_text())
+            pts = defaultdict(list)
+            for r in data["runs"]:
+                for p in r["points"]:
+                    pts[p["value"]].append((p["steps_mean"], p["success_rate"]))
+            ours = (
+                "mean steps (success) by "
+                + f"{data['field']}: "
+                + ", ".join(
+                    f"{v:g}: {np.mean([a for a, _ in x]):.1f} ({_pct(np.mean([b for _, b in x]))})"
+                    for v, x in sorted(pts.items())
+                )
+            )
+            ours += f" — {len(data['runs'])} policies, {data['episodes']} episodes per point"
+            figure = f"![{exp}](experiments/results/figures/{exp}.png)"
         elif exp == "X9":
             r = json.loads((RESULTS / "X9.json").read_text())
             turns = ", ".join(
