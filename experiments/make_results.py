@@ -42,7 +42,8 @@ EXPERIMENTS = {
         "Fig. 3f",
         "BSC policies tested across P_e: steps to goal",
         "rises with P_e",
-        "not scripted yet",
+        "python experiments/channel_sweep.py X3 --channel bsc --field p_e --values "
+        "0,0.1,0.2,0.3,0.4,0.5 --episodes 500 runs/X2/maddpg_bsc_pe*_s0",
     ),
     "X4": (
         "Fig. 3g",
@@ -105,6 +106,11 @@ NOTES = {
     "1 − wrong_landmark_first = 34.1% of the episodes (chance), against 97–99% with the channel "
     "(docs/training.md). Without the logit penalty (now a navigation default) seeds 1 and 2 froze "
     "with saturated actors at 47% and 10%.",
+    "X2": "Not reproduced: with the binary channel the straight-through Gumbel-softmax messages "
+    "carry no protocol — success is 35–48% at every P_e, P_e = 0 included, i.e. the blocked "
+    "channel's level (43.6%), where the paper's falls from its perfect-channel value with P_e. "
+    "X3 shows the same from the other side: each BSC policy needs the same steps whatever the "
+    "test P_e. One seed per P_e; the Gumbel head needs work (issue 7).",
     "X4": "Our perfect-channel navigation policies need ≈ 13.7 steps at 20 dB (paper ≈ 12.5: our "
     "calibrated PID needs 13.0) and degrade gracefully to ≈ 16 steps at 0 dB with no failure "
     "cliff, where the paper's fail below ≈ 5.8 dB.",
