@@ -31,7 +31,7 @@ import torch
 
 from marine_rl.dynamics.mmg import MMG
 from marine_rl.dynamics.params import ShipParams
-from marine_rl.errors import ConfigError
+from marine_rl.errors import ConfigError, check_device, check_output_dir
 
 DEFAULT_SIZES = (1, 64, 1024, 4096, 16384)
 PHYSICS_DT = 0.25  # s, the training physics step (SPEC D4)
@@ -101,30 +101,8 @@ def _check_args(args: argparse.Namespace) -> torch.device:
         raise ConfigError(f"--block-time={args.block_time} is out of range: allowed > 0")
     if not (args.dt > 0 and math.isfinite(args.dt)):
         raise ConfigError(f"--dt={args.dt} is out of range: allowed > 0")
-    try:
-        device = torch.device(args.device)
-    except RuntimeError:
-        raise ConfigError(f"--device={args.device!r} is unknown: use cpu or cuda[:i]") from None
-    if device.type == "cuda":
-        if not torch.cuda.is_available():
-            raise ConfigError(f"--device={args.device!r}: CUDA is not available on this machine")
-        index = 0 if device.index is None else device.index
-        if index >= torch.cuda.device_count():
-            raise ConfigError(
-                f"--device={args.device!r}: only {torch.cuda.device_count()} CUDA device(s)"
-            )
-        device = torch.device("cuda", index)
-    elif device.type != "cpu":
-        raise ConfigError(f"--device={args.device!r} is unsupported: use cpu or cuda[:i]")
-    out = args.out
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out={str(out)!r} is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise ConfigError(f"--out={str(out)!r} cannot be created: {err.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise ConfigError(f"--out={str(out)!r} is not writable")
+    device = check_device("--device", args.device)
+    check_output_dir("--out", args.out)
     return device
 
 

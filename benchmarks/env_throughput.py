@@ -73,7 +73,7 @@ from pathlib import Path
 
 import torch
 
-from marine_rl.errors import ConfigError
+from marine_rl.errors import ConfigError, check_device, check_output_dir
 
 DEFAULT_SIZES = (1, 64, 1024, 4096, 16384)
 DEFAULT_CHANNEL_SIZES = (4096,)
@@ -214,30 +214,8 @@ def _check_args(args: argparse.Namespace) -> torch.device:
             raise ConfigError(f"--{flag.replace('_', '-')}={value} is out of range: allowed >= 0")
     if args.profile_size < 1:
         raise ConfigError(f"--profile-size={args.profile_size} is out of range: allowed >= 1")
-    try:
-        device = torch.device(args.device)
-    except RuntimeError:
-        raise ConfigError(f"--device={args.device!r} is unknown: use cpu or cuda[:i]") from None
-    if device.type == "cuda":
-        if not torch.cuda.is_available():
-            raise ConfigError(f"--device={args.device!r}: CUDA is not available on this machine")
-        index = 0 if device.index is None else device.index
-        if index >= torch.cuda.device_count():
-            raise ConfigError(
-                f"--device={args.device!r}: only {torch.cuda.device_count()} CUDA device(s)"
-            )
-        device = torch.device("cuda", index)
-    elif device.type != "cpu":
-        raise ConfigError(f"--device={args.device!r} is unsupported: use cpu or cuda[:i]")
-    out = args.out
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out={str(out)!r} is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise ConfigError(f"--out={str(out)!r} cannot be created: {err.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise ConfigError(f"--out={str(out)!r} is not writable")
+    device = check_device("--device", args.device)
+    check_output_dir("--out", args.out)
     return device
 
 

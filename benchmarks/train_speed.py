@@ -129,9 +129,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=RESULTS_DIR)
     args = parser.parse_args(argv)
     rows = []
-    for scenario in args.cases.split(","):
+    for scenario in args.cases.split(","):  # all checked before anything trains
         if scenario not in CASES:
             parser.error(f"--cases: {scenario!r} is unknown: choose from {', '.join(CASES)}")
+    for scenario in args.cases.split(","):
         with tempfile.TemporaryDirectory() as tmp:
             rows.append(
                 run_case(

@@ -39,3 +39,37 @@ def check_fields(data, schema, scenario: str) -> None:
             f"scenario.{unknown[0]} is not a field of scenario '{scenario}': "
             f"allowed {', '.join(allowed)}"
         )
+
+
+def check_device(field: str, text: str):
+    """``torch.device(text)`` for cpu or an existing CUDA device, else :class:`ConfigError`."""
+    import torch
+
+    try:
+        device = torch.device(text)
+    except RuntimeError:
+        raise ConfigError(f"{field}={text!r} is unknown: use cpu or cuda[:i]") from None
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            raise ConfigError(f"{field}={text!r}: CUDA is not available on this machine")
+        index = 0 if device.index is None else device.index
+        if index >= torch.cuda.device_count():
+            raise ConfigError(f"{field}={text!r}: only {torch.cuda.device_count()} CUDA device(s)")
+        return torch.device("cuda", index)
+    if device.type != "cpu":
+        raise ConfigError(f"{field}={text!r} is unsupported: use cpu or cuda[:i]")
+    return device
+
+
+def check_output_dir(field: str, out) -> None:
+    """Create the directory ``out`` if needed; :class:`ConfigError` if it cannot be written."""
+    import os
+
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{field}={str(out)!r} is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ConfigError(f"{field}={str(out)!r} cannot be created: {err.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise ConfigError(f"{field}={str(out)!r} is not writable")
