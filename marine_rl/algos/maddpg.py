@@ -25,6 +25,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torchrl.data import LazyTensorStorage, RandomSampler, TensorDictReplayBuffer
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import OrnsteinUhlenbeckProcessModule
 from torchrl.objectives import LossModule, SoftUpdate
 
@@ -86,7 +87,11 @@ class MADDPGLoss(LossModule):
             out[f"q_{g}"] = q.detach().mean()
             out[f"target_{g}"] = y.mean()
 
-            acted = self._act(tensordict.copy(), g, target=False)
+            # TorchRL runs a loss's forward under ExplorationType.DETERMINISTIC; the actor update
+            # needs the stochastic (Gumbel-softmax) path, or a binary message head's argmax cuts
+            # the gradient to its bits (SPEC C3)
+            with set_exploration_type(ExplorationType.RANDOM):
+                acted = self._act(tensordict.copy(), g, target=False)
             q_pi = self._q(acted, g, self._params("critic", g).detach())
             loss = -q_pi.mean()
             if self.action_penalty:
@@ -125,6 +130,12 @@ class MADDPGConfig:
     grad_clip: float = 1.0
     action_penalty: float = 1e-3  # on the actions in [-1, 1]
     logit_penalty: float | None = None  # on the pre-squash outputs (None: scenario default)
+    # binary messages (bsc channel, SPEC C3): bits collected as Gumbel samples ("gumbel") or as
+    # the argmax with the OU noise flipping them ("ou"); the actor update is straight-through
+    # (hard forward, relaxed gradient) or passes the relaxed value ("relaxed")
+    bit_exploration: str = "gumbel"
+    bit_gradient: str = "straight_through"
+    gumbel_tau: float = 1.0
 
     def validate(self) -> MADDPGConfig:
         """Raise :class:`ConfigError` naming the first bad field."""
@@ -151,6 +162,13 @@ class MADDPGConfig:
         check_range("algo.action_penalty", self.action_penalty, 0.0, None)
         if self.logit_penalty is not None:
             check_range("algo.logit_penalty", self.logit_penalty, 0.0, None)
+        if self.bit_exploration not in ("gumbel", "ou"):
+            raise ConfigError(f"algo.bit_exploration={self.bit_exploration!r}: gumbel or ou")
+        if self.bit_gradient not in ("straight_through", "relaxed"):
+            raise ConfigError(
+                f"algo.bit_gradient={self.bit_gradient!r}: straight_through or relaxed"
+            )
+        check_range("algo.gumbel_tau", self.gumbel_tau, 0.0, None, low_inclusive=False)
         for field_name in ("actor_hidden", "critic_hidden"):
             value = getattr(self, field_name)
             if value is not None and (not value or any(int(w) < 1 for w in value)):
@@ -241,6 +259,11 @@ class MADDPG:
                 cfg.actor_hidden,
                 share_params=cfg.share_params,
                 binary_message_dims=bits,
+                bit_options={
+                    "tau": cfg.gumbel_tau,
+                    "sample": cfg.bit_exploration == "gumbel",
+                    "straight_through": cfg.bit_gradient == "straight_through",
+                },
             ).to(device)
         critics = {
             g: make_critic(g, self.groups, cfg.critic_hidden, centralised=cfg.name == "maddpg").to(

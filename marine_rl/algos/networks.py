@@ -38,26 +38,44 @@ class _Concat(nn.Module):
 class GumbelMessageHead(nn.Module):
     """Map ``[..., d + 2b]`` pre-activations to ``[..., d + b]`` actions in [-1, 1].
 
-    The first d values go through tanh; each of the b message bits has two logits and is drawn by
-    a 2-way Gumbel-softmax with temperature ``tau``. Without gradients (collection, targets) the
-    bit is hard, ±1 (the env reads > 0 as 1); with gradients (the actor update) it is the relaxed
-    value 2·p(1) − 1, so the critic sees a differentiable message (SPEC C3). Under
-    ``ExplorationType.DETERMINISTIC`` the bit is the argmax, without Gumbel noise.
+    The first d values go through tanh; each of the b message bits has two logits and is a 2-way
+    Gumbel-softmax with temperature ``tau`` (SPEC C3). A bit is always hard, ±1 (the env reads
+    > 0 as 1), in the env and in the critic; with gradients (the actor update) it is
+    straight-through: hard forward, the relaxed value 2·p(1) − 1 backward (``straight_through``;
+    False passes the relaxed value itself). Without gradients (collection, targets) the bit is
+    the Gumbel sample (``sample``) or, with ``sample=False``, the argmax (exploration then comes
+    from the action noise alone). Under ``ExplorationType.DETERMINISTIC`` it is the argmax.
     """
 
-    def __init__(self, physical_dims: int, message_bits: int, tau: float = 1.0):
+    def __init__(
+        self,
+        physical_dims: int,
+        message_bits: int,
+        tau: float = 1.0,
+        *,
+        sample: bool = True,
+        straight_through: bool = True,
+    ):
         super().__init__()
         self.d, self.b, self.tau = physical_dims, message_bits, tau
+        self.sample, self.straight_through = sample, straight_through
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         physical = torch.tanh(x[..., : self.d])
         logits = x[..., self.d :].unflatten(-1, (self.b, 2))
-        if exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE):
+        deterministic = exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE)
+        if deterministic or not (torch.is_grad_enabled() or self.sample):
             p1 = (logits[..., 1] > logits[..., 0]).to(x.dtype)
         else:
             gumbel = -torch.log(-torch.log(torch.rand_like(logits).clamp(1e-10, 1.0)))
             soft = torch.softmax((logits + gumbel) / self.tau, dim=-1)[..., 1]
-            p1 = soft if torch.is_grad_enabled() else (soft > 0.5).to(x.dtype)
+            hard = (soft > 0.5).to(x.dtype)
+            if not torch.is_grad_enabled():
+                p1 = hard
+            elif self.straight_through:
+                p1 = hard + soft - soft.detach()
+            else:
+                p1 = soft
         return torch.cat((physical, 2.0 * p1 - 1.0), dim=-1)
 
 
@@ -76,6 +94,7 @@ def make_actor(
     *,
     share_params: bool = True,
     binary_message_dims: int = 0,
+    bit_options: dict | None = None,
 ) -> TensorDictSequential:
     """Deterministic actor ``(group, observation|message_in) → (group, action)``.
 
@@ -97,7 +116,9 @@ def make_actor(
         activation_class=nn.ReLU,
     )
     head = (
-        GumbelMessageHead(action_dim - binary_message_dims, binary_message_dims)
+        GumbelMessageHead(
+            action_dim - binary_message_dims, binary_message_dims, **(bit_options or {})
+        )
         if binary_message_dims
         else _Tanh()
     )

@@ -70,27 +70,49 @@ def test_update_changes_actors_and_keeps_losses_finite():
     assert any(not torch.equal(a, b) for a, b in zip(params, algo.actor_params, strict=True))
 
 
-def test_gumbel_head_is_hard_in_the_env_relaxed_in_the_critic_and_argmax_when_deterministic():
+def test_gumbel_head_is_hard_everywhere_straight_through_and_argmax_when_deterministic():
     torch.manual_seed(0)
     head = GumbelMessageHead(physical_dims=2, message_bits=3)
     x = torch.randn(1000, 2 + 6, requires_grad=True)
     with torch.no_grad():
         hard = head(x)
     assert set(hard[:, 2:].unique().tolist()) <= {-1.0, 1.0}
-    soft = head(x)
-    assert ((soft[:, 2:] > -1) & (soft[:, 2:] < 1)).all()
-    soft[:, 2:].sum().backward()
+    # the actor update: the critic sees hard bits, the gradient is the relaxed sample's
+    st = head(x)
+    torch.testing.assert_close(st[:, 2:].detach().abs(), torch.ones(1000, 3))
+    st[:, 2:].sum().backward()
     assert x.grad[:, 2:].abs().sum() > 0
+    # d bit / d logit_1 = 2 p (1 - p) / tau > 0 and the opposite for logit_0
+    assert (x.grad[:, 3::2] >= 0).all() and (x.grad[:, 2::2] <= 0).all()
+    relaxed = GumbelMessageHead(2, 3, straight_through=False)(x)
+    assert ((relaxed[:, 2:] > -1) & (relaxed[:, 2:] < 1)).all()
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         det = head(x)
     logits = x.detach()[:, 2:].unflatten(-1, (3, 2))
-    torch.testing.assert_close(det[:, 2:], torch.where(logits[..., 1] > logits[..., 0], 1.0, -1.0))
+    argmax = torch.where(logits[..., 1] > logits[..., 0], 1.0, -1.0)
+    torch.testing.assert_close(det[:, 2:], argmax)
+    # bit_exploration="ou": collection takes the argmax, the noise module explores
+    with torch.no_grad():
+        torch.testing.assert_close(GumbelMessageHead(2, 3, sample=False)(x)[:, 2:], argmax)
     # the sampled bit is 1 with probability softmax(logits)[1]
     z = torch.tensor([[0.0, 0.0, 0.0, 1.0]]).expand(20000, 4)
     with torch.no_grad():
         p1 = (GumbelMessageHead(2, 1)(z)[:, 2] > 0).float().mean()
     expected = torch.sigmoid(torch.tensor(1.0))
     assert abs(p1 - expected) < 5 * (expected * (1 - expected) / 20000) ** 0.5
+
+
+def test_actor_loss_reaches_the_bits_of_a_binary_message_head():
+    # TorchRL runs a loss's forward under ExplorationType.DETERMINISTIC; an argmax bit there would
+    # give the speaker no gradient at all (a BSC speaker then never learns)
+    torch.manual_seed(0)
+    env = make_env("navigation", "bsc", num_envs=8, seed=0)
+    cfg = MADDPGConfig(logit_penalty=0.0)  # only -Q reaches the logits
+    algo = MADDPG(cfg, env, "navigation", total_frames=1000)
+    out = algo.loss(_batch(env))
+    params = list(algo.loss.actor_speaker_params.values(True, True))
+    grads = torch.autograd.grad(out["loss_actor_speaker"], params)
+    assert all(bool(g.abs().sum() > 0) for g in grads)
 
 
 def test_binary_channel_gives_the_actor_a_gumbel_head():
