@@ -77,18 +77,46 @@ def main(argv: list[str] | None = None) -> int:
     result = {"channel": args.channel, "field": args.field, "episodes": args.episodes, "runs": runs}
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / f"{args.name}.json").write_text(json.dumps(result, indent=1) + "\n")
-    fig, ax = plt.subplots(figsize=(5.5, 3.3), dpi=110)
-    steps = np.array([[p["steps_mean"] for p in r["points"]] for r in runs])
-    ax.plot(values, steps.mean(0), "o-", label=f"mean of {len(runs)} policies")
-    if len(runs) > 1:
-        ax.fill_between(values, steps.min(0), steps.max(0), alpha=0.2)
-    ax.axhline(25, color="k", ls=":", lw=0.8, label="episode limit")
-    ax.set(xlabel=f"{args.channel} {args.field}", ylabel="mean steps (failures = 25)")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    (RESULTS / "figures").mkdir(parents=True, exist_ok=True)
-    fig.savefig(RESULTS / "figures" / f"{args.name}.png")
+    figure(result, RESULTS / "figures" / f"{args.name}.png")
     return 0
+
+
+def trained_label(channel: dict | None) -> str:
+    """A short label of the channel a policy was trained on (None: the perfect channel)."""
+    name = channel["name"] if channel else "perfect"
+    if name == "bsc":
+        return f"trained P_e = {channel['p_e']:g}"
+    if name == "awgn":
+        return f"trained σ² = {channel['sigma2']:g}"
+    return f"trained {name}"
+
+
+def figure(result: dict, path: Path) -> None:
+    """Mean steps vs the test level, one line (mean and min–max band over seeds) per training
+    channel, with the PID controller's mean steps to the true target (the paper's minimum)."""
+    groups: dict[str, list] = {}
+    for r in result["runs"]:
+        groups.setdefault(trained_label(r["trained_channel"]), []).append(r["points"])
+    fig, ax = plt.subplots(figsize=(5.5, 3.3), dpi=110)
+    for label, runs in sorted(groups.items()):
+        values = [p["value"] for p in runs[0]]
+        steps = np.array([[p["steps_mean"] for p in points] for points in runs])
+        ax.plot(values, steps.mean(0), "o-", ms=3, label=f"{label} ({len(runs)} seeds)")
+        if len(runs) > 1:
+            ax.fill_between(values, steps.min(0), steps.max(0), alpha=0.15)
+    calibration = RESULTS / "calibration.json"
+    if calibration.is_file():
+        pid = json.loads(calibration.read_text())["navigation"]["pid_true_target"]
+        ax.axhline(pid["mean_steps_to_goal"], color="r", ls=":", lw=1, label="PID minimum")
+    ax.axhline(25, color="k", ls=":", lw=0.8, label="episode limit")
+    ax.set(
+        xlabel=f"test {result['channel']} {result['field']}", ylabel="mean steps (failures = 25)"
+    )
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

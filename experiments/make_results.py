@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from marine_rl.analysis.plots import learning_curves
+from marine_rl.analysis.plots import grouped_bars, learning_curves, rates_vs_level
 from marine_rl.analysis.stats import bootstrap_ci, iqm, welch_t_test
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -35,29 +35,31 @@ EXPERIMENTS = {
         "Fig. 3e",
         "navigation trained under BSC P_e / AWGN σ²: success",
         "falls with P_e",
-        "python experiments/seeds.py X2 --scenario navigation --channel bsc --tag pe0.1 "
-        "--set channel.p_e=0.1 (and p_e = 0, 0.2, 0.3); AWGN sweep not run yet",
+        "python experiments/seeds.py X2 --scenario navigation --channel bsc --tag pe0.1 --set "
+        "channel.p_e=0.1 experiment.frames=100000 --seeds 0-4 (and p_e = 0, 0.2, 0.3); AWGN: "
+        "the X5 runs",
     ),
     "X3": (
         "Fig. 3f",
         "BSC policies tested across P_e: steps to goal",
         "rises with P_e",
         "python experiments/channel_sweep.py X3 --channel bsc --field p_e --values "
-        "0,0.1,0.2,0.3,0.4,0.5 --episodes 500 runs/X2/maddpg_bsc_pe*_s0",
+        "0,0.1,0.2,0.3,0.4,0.5 --episodes 500 runs/X2/maddpg_bsc_pe*_s[0-4]",
     ),
     "X4": (
         "Fig. 3g",
         "AWGN policies tested across SNR: steps to goal",
         "≈ 12.5 at 20 dB, failure below ≈ 5.8 dB",
         "python experiments/channel_sweep.py X4 --channel awgn --field snr_db --values "
-        "0,2.5,5,7.5,10,15,20 --episodes 500 runs/X1/maddpg_s{0..4} (perfect-channel policies; "
-        "AWGN-trained ones not run yet)",
+        "0,2.5,5,7.5,10,15,20 --episodes 500 runs/X5/maddpg_*_s[0-4]",
     ),
     "X5": (
         "Fig. 3h",
         "speaker message values per noise level, 12 seeds",
-        "distributions",
-        "not scripted yet",
+        "more boundary values (±1) at higher noise",
+        "python experiments/seeds.py X5 --scenario navigation --channel awgn --tag sig0.3 --set "
+        "channel.snr_db=null +channel.sigma2=0.3 experiment.frames=100000 --seeds 0-11 (and "
+        "sig1.0, and --channel perfect); python experiments/x5_messages.py runs/X5",
     ),
     "X6": (
         "Fig. 4c",
@@ -90,7 +92,13 @@ EXPERIMENTS = {
         "positive slope; norms saturate near √3 after the meeting",
         "python experiments/x10_messages.py models/collision_maddpg",
     ),
-    "X11": ("beyond", "collision with N = 3, 4, 6 ships", "—", "not scripted yet"),
+    "X11": (
+        "beyond",
+        "collision with N = 3, 4, 6 ships",
+        "— (goal: 4 ships ≥ 90%)",
+        "python experiments/seeds.py X11 --scenario collision --tag n4 --set scenario.n_ships=4 "
+        "(and n3; n4_1500k adds experiment.frames=1500000); N = 2 is X6",
+    ),
     "X12": (
         "beyond",
         "MADDPG on mpe_speaker_listener: target reach",
@@ -176,6 +184,210 @@ def _cell(s: dict) -> str:
     )
 
 
+def _figure(exp: str) -> str:
+    return f"![{exp}](experiments/results/figures/{exp}.png)"
+
+
+def _by_name(runs: list[dict], key: str = "success_rate") -> dict[str, list[float]]:
+    out: dict[str, list[float]] = defaultdict(list)
+    for r in runs:
+        out[r["name"]].append(r["final"][key])
+    return out
+
+
+def _level(name: str, prefix: str) -> float | None:
+    """The numeric level in a run name such as ``maddpg_bsc_pe0.1`` (prefix ``pe``)."""
+    tail = name.rsplit("_", 1)[-1]
+    return float(tail[len(prefix) :]) if tail.startswith(prefix) else None
+
+
+def _levels(runs: list[dict], prefix: str, zero: str | None = None) -> dict[float, list[float]]:
+    """Per-seed success by level; ``zero``: the run name that stands for level 0."""
+    out: dict[float, list[float]] = {}
+    for name, values in _by_name(runs).items():
+        level = 0.0 if name == zero else _level(name, prefix)
+        if level is not None:
+            out[level] = values
+    return out
+
+
+def _level_text(by_level: dict[float, list[float]], symbol: str) -> str:
+    parts = []
+    for v, rates in sorted(by_level.items()):
+        a = np.array(rates)
+        ci = f" [{_pct(bootstrap_ci(a)[0])}, {_pct(bootstrap_ci(a)[1])}]" if len(a) > 1 else ""
+        parts.append(f"{symbol} = {v:g}: {_pct(a.mean())}{ci} ({len(a)} seeds)")
+    return "; ".join(parts)
+
+
+def row_x2(runs: list[dict]) -> tuple[str, str]:
+    bsc = _levels(runs, "pe")
+    awgn = _levels(_load("X5") or [], "sig", zero="maddpg_perfect")
+    episodes = runs[0]["final"]["episodes"]
+    ours = f"BSC: {_level_text(bsc, 'P_e')}"
+    if awgn:
+        ours += f"<br>AWGN: {_level_text(awgn, 'σ²')}"
+    ours += f" — {episodes} episodes per policy"
+    panels = [("BSC P_e (training)", bsc)] + ([("AWGN σ² (training)", awgn)] if awgn else [])
+    rates_vs_level(panels, FIGURES / "X2.png", "X2 (Fig. 3e): navigation success by training noise")
+    return ours, _figure("X2")
+
+
+def row_sweep(exp: str) -> tuple[str, str]:
+    data = json.loads((RESULTS / f"{exp}.json").read_text())
+    pts = defaultdict(list)
+    for r in data["runs"]:
+        for p in r["points"]:
+            pts[p["value"]].append((p["steps_mean"], p["success_rate"]))
+    ours = (
+        f"mean steps (success) by test {data['field']}: "
+        + ", ".join(
+            f"{v:g}: {np.mean([a for a, _ in x]):.1f} ({_pct(np.mean([b for _, b in x]))})"
+            for v, x in sorted(pts.items())
+        )
+        + f" — {len(data['runs'])} policies, {data['episodes']} episodes per point"
+    )
+    return ours, _figure(exp)
+
+
+def row_x5(data: dict) -> tuple[str, str]:
+    parts = []
+    for level in data["levels"]:
+        ci = level["boundary_share_ci95"]
+        ci = f" [{_pct(ci[0])}, {_pct(ci[1])}]" if ci else ""
+        success = np.mean([s["success_rate"] for s in level["seeds"]])
+        parts.append(
+            f"**{level['name']}**: {_pct(level['boundary_share_mean'])}{ci} of message values "
+            f"beyond ±{data['boundary']} ({len(level['seeds'])} seeds, success {_pct(success)})"
+        )
+    return "<br>".join(parts) + f" — {data['episodes']} episodes per policy", _figure("X5")
+
+
+def row_x7(runs: list[dict]) -> tuple[str, str]:
+    kinds = ("head_on", "crossing", "overtaking")
+    ours = [
+        [r["final"]["success_by_encounter"][k]["rate"] * 100 for r in runs if r["name"] == "maddpg"]
+        for k in kinds
+    ]
+    grouped_bars(
+        ["head-on", "crossing", "overtaking"],
+        {"ours (MADDPG)": ours, "paper": [[79.8], [77.3], [83.4]]},
+        FIGURES / "X7.png",
+        "X7 (Fig. 4i): collision success by encounter",
+        "success [%]",
+    )
+    text = ", ".join(f"{k} {np.mean(v):.1f}%" for k, v in zip(kinds, ours, strict=True))
+    return f"{text} (MADDPG, {len(ours[0])} seeds, mean of per-seed rates)", _figure("X7")
+
+
+def row_x8(runs: list[dict]) -> tuple[str, str]:
+    coop = [r["final"] for r in (_load("X6") or []) if r["name"] == "maddpg"]
+    non = [r["final"] for r in runs]
+    if len(coop) < 2 or len(non) < 2:
+        return "needs ≥ 2 seeds in each arm", ""
+    parts = []
+    for key, label in (("success_rate", "success"), ("total_path_length_mean", "total travel [m]")):
+        a = np.array([f[key] for f in coop])
+        b = np.array([f[key] for f in non])
+        t = welch_t_test(a, b)
+        parts.append(
+            f"{label}: cooperative {a.mean():.3g} vs non-cooperative {b.mean():.3g} "
+            f"(Welch over seeds {len(a)} vs {len(b)}: t = {t['t']:.2f}, p = {t['p']:.2g})"
+        )
+    a = np.mean([f["total_path_length_mean"] for f in coop])
+    b = np.mean([f["total_path_length_mean"] for f in non])
+    parts.append(f"cooperative travel {100 * (a / b - 1):+.1f}% against non-cooperative")
+    grouped_bars(
+        ["success [%]", "total travel / 2 [m]"],
+        {
+            "cooperative": [
+                [f["success_rate"] * 100 for f in coop],
+                [f["total_path_length_mean"] / 2 for f in coop],
+            ],
+            "non-cooperative": [
+                [f["success_rate"] * 100 for f in non],
+                [f["total_path_length_mean"] / 2 for f in non],
+            ],
+        },
+        FIGURES / "X8.png",
+        "X8 (Fig. 4j): per training seed",
+        "",
+    )
+    return "; ".join(parts), _figure("X8")
+
+
+def row_x11(runs: list[dict]) -> tuple[str, str]:
+    """Success and collisions by fleet size; per N the figure takes the longest-trained runs."""
+    named = [("maddpg_n2", r["final"]) for r in (_load("X6") or []) if r["name"] == "maddpg"]
+    named += [(r["name"], r["final"]) for r in runs]  # names maddpg_n<N>[_<variant>]
+    by_name: dict[str, list[dict]] = defaultdict(list)
+    for name, final in named:
+        by_name[name].append(final)
+    parts, best = [], {}
+    for name, finals in sorted(by_name.items(), key=lambda kv: (kv[0].split("_")[1], kv[0])):
+        n = int(name.split("_n")[1].split("_")[0])
+        frames = finals[0]["frames"]
+        parts.append(
+            f"N = {n} ({frames / 1e3:.0f}k frames): success "
+            f"{_pct(np.mean([f['success_rate'] for f in finals]))}, collisions "
+            f"{_pct(np.mean([f['collision_rate'] for f in finals]))} ({len(finals)} seed(s))"
+        )
+        if n not in best or frames > best[n][0]["frames"]:
+            best[n] = finals
+    success = {n: [f["success_rate"] for f in fs] for n, fs in best.items()}
+    collision = {n: [f["collision_rate"] for f in fs] for n, fs in best.items()}
+    rates_vs_level(
+        [("ships N: success", success), ("ships N: collision rate", collision)],
+        FIGURES / "X11.png",
+        "X11: collision avoidance with more ships (MADDPG, longest-trained runs)",
+        "rate [%]",
+    )
+    return "; ".join(parts), _figure("X11")
+
+
+def row_x9(r: dict) -> str:
+    turns = ", ".join(
+        f"{b['dr_low']:.0f}–{b['dr_low'] + 5:.0f} m: {b['max_turn_deg_median']:.0f}°"
+        for b in r["bins"]
+        if b["episodes"] >= 20
+    )
+    where = (
+        f"no threshold: no episode crossed without a course change above {r['max_turn_deg']:g}°"
+        if r["threshold_m"] is None
+        else f"{r['threshold_m']:.1f} m [{r['threshold_ci95_m'][0]:.1f}, "
+        f"{r['threshold_ci95_m'][1]:.1f}]"
+    )
+    return (
+        f"{where} ({r['episodes']} head-on/crossing episodes); median largest course "
+        f"change before the closest approach by abs(R_a − R_b): {turns}"
+    )
+
+
+def row_x10(runs: list[dict]) -> str:
+    parts = []
+    for r in runs:
+        reg = r["regression_before_meeting"]
+        parts.append(
+            f"{Path(r['policy']).name}: norm vs distance to P before the meeting slope "
+            f"{reg['slope_per_m']:.4f}/m (r = {reg['r']:.2f}, p = {reg['p']:.1g}, "
+            f"{reg['samples']} samples); mean norm {r['norm_before_meeting_mean']:.2f} "
+            f"before, {r['norm_after_meeting_mean']:.2f} after the meeting; all three "
+            f"elements beyond ±0.9 in {_pct(r['saturated_after_meeting'])} of messages "
+            f"after it ({r['episodes']} episodes)"
+        )
+    return "<br>".join(parts)
+
+
+def row_generic(exp: str, fig: str, what: str, runs: list[dict]) -> tuple[str, str]:
+    stats = summarise(runs)
+    ours = "<br>".join(f"**{name}**: {_cell(s)}" for name, s in stats.items())
+    if not any(r["curve"] for r in runs):
+        return ours, ""
+    title = f"{exp} ({fig}): {what}"
+    path = learning_curves(runs, FIGURES / f"{exp}.png", title, PAPER_FINAL.get(exp))
+    return ours, f"![{exp}]({path.relative_to(ROOT)})"
+
+
 def rows() -> list[str]:
     lines = []
     for exp, (fig, what, paper, command) in EXPERIMENTS.items():
@@ -185,97 +397,16 @@ def rows() -> list[str]:
         if runs is None:
             ours = f"not run yet ({command})"
         elif exp == "X10":
-            parts = []
-            for r in runs:
-                reg = r["regression_before_meeting"]
-                parts.append(
-                    f"{Path(r['policy']).name}: norm vs distance to P before the meeting slope "
-                    f"{reg['slope_per_m']:.4f}/m (r = {reg['r']:.2f}, p = {reg['p']:.1g}, "
-                    f"{reg['samples']} samples); mean norm {r['norm_before_meeting_mean']:.2f} "
-                    f"before, {r['norm_after_meeting_mean']:.2f} after the meeting; all three "
-                    f"elements beyond ±0.9 in {_pct(r['saturated_after_meeting'])} of messages "
-                    f"after it ({r['episodes']} episodes)"
-                )
-            ours = "<br>".join(parts)
-            figure = f"![{exp}](experiments/results/figures/{exp}.png)"
-        elif exp == "X8":
-            coop = [r["final"] for r in (_load("X6") or []) if r["name"] == "maddpg"]
-            non = [r["final"] for r in runs]
-            if len(coop) < 2 or len(non) < 2:
-                ours = "needs ≥ 2 seeds in each arm"
-            else:
-                parts = []
-                for key, label in (
-                    ("success_rate", "success"),
-                    ("total_path_length_mean", "total travel [m]"),
-                ):
-                    a = np.array([f[key] for f in coop])
-                    b = np.array([f[key] for f in non])
-                    t = welch_t_test(a, b)
-                    parts.append(
-                        f"{label}: cooperative {a.mean():.3g} vs non-cooperative {b.mean():.3g} "
-                        f"(Welch over seeds {len(a)} vs {len(b)}: t = {t['t']:.2f}, "
-                        f"p = {t['p']:.2g})"
-                    )
-                a = np.mean([f["total_path_length_mean"] for f in coop])
-                b = np.mean([f["total_path_length_mean"] for f in non])
-                parts.append(
-                    f"cooperative travel {100 * (a / b - 1):+.1f}% against non-cooperative"
-                )
-                ours = "; ".join(parts)
-        elif exp in ("X3", "X4"):
-            data = json.loads((RESULTS / f"{exp}.json").read_text())
-            pts = defaultdict(list)
-            for r in data["runs"]:
-                for p in r["points"]:
-                    pts[p["value"]].append((p["steps_mean"], p["success_rate"]))
-            ours = (
-                "mean steps (success) by "
-                + f"{data['field']}: "
-                + ", ".join(
-                    f"{v:g}: {np.mean([a for a, _ in x]):.1f} ({_pct(np.mean([b for _, b in x]))})"
-                    for v, x in sorted(pts.items())
-                )
-            )
-            ours += f" — {len(data['runs'])} policies, {data['episodes']} episodes per point"
-            figure = f"![{exp}](experiments/results/figures/{exp}.png)"
+            ours, figure = row_x10(runs), _figure(exp)
         elif exp == "X9":
-            r = json.loads((RESULTS / "X9.json").read_text())
-            turns = ", ".join(
-                f"{b['dr_low']:.0f}–{b['dr_low'] + 5:.0f} m: {b['max_turn_deg_median']:.0f}°"
-                for b in r["bins"]
-                if b["episodes"] >= 20
-            )
-            where = (
-                "no threshold: no episode crossed without a course change above "
-                f"{r['max_turn_deg']:g}°"
-                if r["threshold_m"] is None
-                else f"{r['threshold_m']:.1f} m [{r['threshold_ci95_m'][0]:.1f}, "
-                f"{r['threshold_ci95_m'][1]:.1f}]"
-            )
-            ours = (
-                f"{where} ({r['episodes']} head-on/crossing episodes); median largest course "
-                f"change before the closest approach by abs(R_a − R_b): {turns}"
-            )
-            figure = f"![{exp}](experiments/results/figures/{exp}.png)"
-        elif exp == "X7":
-            parts = []
-            for kind in ("head_on", "crossing", "overtaking"):
-                rates = [
-                    r["final"]["success_by_encounter"][kind]["rate"]
-                    for r in runs
-                    if r["name"] == "maddpg"
-                ]
-                parts.append(f"{kind} {_pct(float(np.mean(rates)))}")
-            ours = ", ".join(parts) + f" (MADDPG, {len(rates)} seed(s))"
+            ours, figure = row_x9(json.loads((RESULTS / "X9.json").read_text())), _figure(exp)
+        elif exp == "X5":
+            ours, figure = row_x5(json.loads((RESULTS / "X5.json").read_text()))
+        elif exp in ("X3", "X4"):
+            ours, figure = row_sweep(exp)
         else:
-            stats = summarise(runs)
-            ours = "<br>".join(f"**{name}**: {_cell(s)}" for name, s in stats.items())
-            if any(r["curve"] for r in runs):
-                path = learning_curves(
-                    runs, FIGURES / f"{exp}.png", f"{exp} ({fig}): {what}", PAPER_FINAL.get(exp)
-                )
-                figure = f"![{exp}]({path.relative_to(ROOT)})"
+            handler = {"X2": row_x2, "X7": row_x7, "X8": row_x8, "X11": row_x11}.get(exp)
+            ours, figure = handler(runs) if handler else row_generic(exp, fig, what, runs)
         lines.append(f"| {exp} | {fig} | {what} | {ours} | {paper} | {figure} |")
     return lines
 

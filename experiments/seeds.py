@@ -78,7 +78,9 @@ def main(argv: list[str] | None = None) -> int:
             run_dir = args.runs / args.experiment / f"{name}_s{seed}"
             jobs.append((name, algo, seed, run_dir, overrides))
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        codes = list(pool.map(lambda j: train_one(j[3], j[4], j[3].with_suffix(".log")), jobs))
+        codes = list(
+            pool.map(lambda j: train_one(j[3], j[4], j[3].parent / f"{j[3].name}.log"), jobs)
+        )
     failed = [str(j[3]) for j, c in zip(jobs, codes, strict=True) if c != 0]
     if failed:
         print(f"error: {len(failed)} run(s) failed, see their .log: {', '.join(failed)}")

@@ -19,6 +19,6 @@ noise_anneal_frames: null
 grad_clip: 1.0
 action_penalty: 0.001
 logit_penalty: null     # pre-squash output penalty; null = scenario default
-bit_exploration: gumbel # bsc bits while collecting: gumbel (sampled) or ou (argmax, OU noise flips)
+bit_exploration: ou     # bsc bits while collecting: ou (argmax, the OU noise flips them) or gumbel (sampled)
 bit_gradient: straight_through  # actor update through a bit: straight_through or relaxed
 gumbel_tau: 1.0

@@ -133,7 +133,7 @@ class MADDPGConfig:
     # binary messages (bsc channel, SPEC C3): bits collected as Gumbel samples ("gumbel") or as
     # the argmax with the OU noise flipping them ("ou"); the actor update is straight-through
     # (hard forward, relaxed gradient) or passes the relaxed value ("relaxed")
-    bit_exploration: str = "gumbel"
+    bit_exploration: str = "ou"
     bit_gradient: str = "straight_through"
     gumbel_tau: float = 1.0
 

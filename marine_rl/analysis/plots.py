@@ -54,3 +54,67 @@ def learning_curves(
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def rates_vs_level(
+    panels: list[tuple[str, dict[float, list[float]]]],
+    path: Path,
+    title: str,
+    ylabel: str = "success [%]",
+) -> Path:
+    """One panel per ``(x label, {level: per-seed rates})``: the mean over seeds with its 95%
+    bootstrap interval (error bars) and the seeds as dots, against the level."""
+    from marine_rl.analysis.stats import bootstrap_ci
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2), dpi=120)
+    for ax, (xlabel, by_level) in zip(np.atleast_1d(axes), panels, strict=True):
+        levels = sorted(by_level)
+        means = np.array([np.mean(by_level[v]) for v in levels]) * 100
+        err = np.zeros((2, len(levels)))
+        for j, v in enumerate(levels):
+            if len(by_level[v]) > 1:
+                low, high = bootstrap_ci(np.array(by_level[v]))
+                err[:, j] = means[j] - 100 * low, 100 * high - means[j]
+        ax.errorbar(levels, means, yerr=err, fmt="o-", capsize=3)
+        for v in levels:
+            ax.plot([v] * len(by_level[v]), np.array(by_level[v]) * 100, "k.", ms=3, alpha=0.4)
+        ax.set(xlabel=xlabel, ylabel=ylabel, ylim=(-2, 102))
+        ax.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def grouped_bars(
+    groups: list[str],
+    series: dict[str, list[list[float]]],
+    path: Path,
+    title: str,
+    ylabel: str,
+) -> Path:
+    """Bars of the mean per group for each series (e.g. ours vs the paper's), with the per-seed
+    values as dots; ``series[name][i]`` holds the values of ``groups[i]``."""
+    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(groups), 3.2), dpi=120)
+    width = 0.8 / len(series)
+    x = np.arange(len(groups))
+    for i, (name, values) in enumerate(series.items()):
+        pos = x + (i - (len(series) - 1) / 2) * width
+        ax.bar(pos, [np.mean(v) for v in values], width, label=name, color=f"C{i}", alpha=0.8)
+        for p, v in zip(pos, values, strict=True):
+            if len(v) > 1:
+                ax.plot([p] * len(v), v, "k.", ms=3, alpha=0.5)
+    ax.set_xticks(x, groups)
+    ax.set(ylabel=ylabel, title=title)
+    ax.title.set_fontsize(10)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
