@@ -401,7 +401,11 @@ def rows() -> list[str]:
         elif exp == "X9":
             ours, figure = row_x9(json.loads((RESULTS / "X9.json").read_text())), _figure(exp)
         elif exp == "X5":
-            ours, figure = row_x5(json.loads((RESULTS / "X5.json").read_text()))
+            messages = RESULTS / "X5_messages.json"
+            if messages.is_file():
+                ours, figure = row_x5(json.loads(messages.read_text()))
+            else:
+                ours = f"runs collected, messages not analysed yet ({command})"
         elif exp in ("X3", "X4"):
             ours, figure = row_sweep(exp)
         else:
@@ -409,6 +413,74 @@ def rows() -> list[str]:
             ours, figure = handler(runs) if handler else row_generic(exp, fig, what, runs)
         lines.append(f"| {exp} | {fig} | {what} | {ours} | {paper} | {figure} |")
     return lines
+
+
+#: what limits a goal that is missed, and the experiment that shows it
+GOAL_NOTES: dict[str, str] = {}
+
+
+def _finals(exp: str, name: str) -> list[dict]:
+    return [r["final"] for r in (_load(exp) or []) if r["name"] == name]
+
+
+def goal_rows() -> list[str]:
+    """The issue's goals past the paper: met or not, the best measured value, what limits it."""
+    lines = ["| goal | measured | met |", "|---|---|---|"]
+
+    def add(goal: str, measured: str, met: bool) -> None:
+        lines.append(f"| {goal} | {measured} | {'yes' if met else '**no**'} |")
+
+    nav = [f["success_rate"] for f in _finals("X1", "maddpg")]
+    if nav:
+        add(
+            "navigation MADDPG success ≥ 95%",
+            f"{_pct(np.mean(nav))} mean over {len(nav)} seeds (X1)",
+            np.mean(nav) >= 0.95,
+        )
+    runs = [("X6", r) for r in (_load("X6") or []) if r["name"] == "maddpg"]
+    runs += [("goals", r) for r in (_load("goals") or [])]
+    if runs:
+
+        def worst(f: dict) -> float:
+            return min(v["rate"] for v in f["success_by_encounter"].values())
+
+        def met(f: dict) -> bool:
+            return f["success_rate"] >= 0.95 and f["collision_rate"] <= 0.01 and worst(f) >= 0.9
+
+        defaults = [r["final"] for exp, r in runs if exp == "X6"]
+        exp, best = max(runs, key=lambda er: er[1]["final"]["success_rate"])
+        f = best["final"]
+        add(
+            "collision MADDPG success ≥ 95%, collisions ≤ 1%, ≥ 90% in every encounter",
+            f"defaults, mean of {len(defaults)} seeds: success "
+            f"{_pct(np.mean([d['success_rate'] for d in defaults]))}, collisions "
+            f"{_pct(np.mean([d['collision_rate'] for d in defaults]))}, worst encounter "
+            f"{_pct(np.mean([worst(d) for d in defaults]))}; best run ({exp} {best['name']} seed "
+            f"{best['seed']}): {_pct(f['success_rate'])}, collisions {_pct(f['collision_rate'])}, "
+            f"worst encounter {_pct(worst(f))}",
+            all(met(d) for d in defaults),
+        )
+    coop = _finals("X6", "maddpg")
+    non = [r["final"] for r in (_load("X8") or [])]
+    if len(coop) > 1 and len(non) > 1:
+        a = np.array([f["total_path_length_mean"] for f in coop])
+        b = np.array([f["total_path_length_mean"] for f in non])
+        t = welch_t_test(a, b)
+        add(
+            "cooperative total travel significantly shorter than non-cooperative (p < 0.05)",
+            f"{100 * (a.mean() / b.mean() - 1):+.1f}%, Welch p = {t['p']:.2g} (X8)",
+            bool(a.mean() < b.mean() and t["p"] < 0.05),
+        )
+    four = [r["final"] for r in (_load("X11") or []) if r["name"].startswith("maddpg_n4")]
+    if four:
+        best4 = max(four, key=lambda f: f["success_rate"])
+        add(
+            "4 ships success ≥ 90%",
+            f"best run {_pct(best4['success_rate'])} ({best4['frames'] / 1e3:.0f}k frames), "
+            f"collisions {_pct(best4['collision_rate'])} (X11)",
+            best4["success_rate"] >= 0.9,
+        )
+    return lines + [""] + [f"- **{k}** {v}" for k, v in GOAL_NOTES.items()]
 
 
 def main() -> int:
@@ -424,6 +496,10 @@ def main() -> int:
         "| id | paper | experiment | ours | paper's value | figure |",
         "|---|---|---|---|---|---|",
         *rows(),
+        "",
+        "## Goals past the paper",
+        "",
+        *goal_rows(),
         "",
         "## Where ours differs",
         "",

@@ -7,7 +7,8 @@ Every run under the directory (``<name>_s<seed>``, one name per training channel
 episodes; the speaker's message elements (its actions, before the channel) of every step before
 the episode ends are pooled per name into a 40-bin histogram on [-1, 1], and per seed we keep the
 share of elements at the boundary (abs value > 0.9) and the mean abs value. Writes
-``experiments/results/X5.json`` and ``figures/X5.png``.
+``experiments/results/X5_messages.json`` and ``figures/X5.png`` (the runs themselves are
+collected in ``X5.json`` by ``experiments/seeds.py``).
 """
 
 from __future__ import annotations
@@ -92,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(f"{name}: {len(dirs)} seeds, boundary share {share.mean():.3f}")
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "X5.json").write_text(json.dumps(out, indent=1) + "\n")
+    (RESULTS / "X5_messages.json").write_text(json.dumps(out, indent=1) + "\n")
     figure(out, RESULTS / "figures" / "X5.png")
     return 0
 
