@@ -297,6 +297,22 @@ def row_x8(runs: list[dict]) -> tuple[str, str]:
     a = np.mean([f["total_path_length_mean"] for f in coop])
     b = np.mean([f["total_path_length_mean"] for f in non])
     parts.append(f"cooperative travel {100 * (a / b - 1):+.1f}% against non-cooperative")
+    rudder = RESULTS / "X8_rudder.json"
+    figure = _figure("X8")
+    if rudder.is_file():
+        r = json.loads(rudder.read_text())
+        t = r["travel_welch_over_episodes"]
+        n = {
+            m: sum(len(x["total_path_m"]) for x in r[m]) for m in ("cooperative", "non_cooperative")
+        }
+        ratio = {m: np.mean([x["path_over_straight"] for x in r[m]]) for m in n}
+        parts.append(
+            f"over successful episodes (the paper's unit; {n['cooperative']} vs "
+            f"{n['non_cooperative']}): t = {t['t']:.2f}, p = {t['p']:.2g}; path / straight line "
+            f"start→goal {ratio['cooperative']:.3f} cooperative, {ratio['non_cooperative']:.3f} "
+            "non-cooperative"
+        )
+        figure += "<br>![X8 rudder](experiments/results/figures/X8_rudder.png)"
     grouped_bars(
         ["success [%]", "total travel / 2 [m]"],
         {
@@ -313,7 +329,7 @@ def row_x8(runs: list[dict]) -> tuple[str, str]:
         "X8 (Fig. 4j): per training seed",
         "",
     )
-    return "; ".join(parts), _figure("X8")
+    return "; ".join(parts), figure
 
 
 def row_x11(runs: list[dict]) -> tuple[str, str]:
@@ -427,8 +443,10 @@ def goal_rows() -> list[str]:
     """The issue's goals past the paper: met or not, the best measured value, what limits it."""
     lines = ["| goal | measured | met |", "|---|---|---|"]
 
-    def add(goal: str, measured: str, met: bool) -> None:
-        lines.append(f"| {goal} | {measured} | {'yes' if met else '**no**'} |")
+    def add(goal: str, measured: str, met: bool | str) -> None:
+        """``met``: True, False, or a qualified yes (e.g. "over episodes only")."""
+        verdict = met if isinstance(met, str) else ("yes" if met else "**no**")
+        lines.append(f"| {goal} | {measured} | {verdict} |")
 
     nav = [f["success_rate"] for f in _finals("X1", "maddpg")]
     if nav:
@@ -466,10 +484,17 @@ def goal_rows() -> list[str]:
         a = np.array([f["total_path_length_mean"] for f in coop])
         b = np.array([f["total_path_length_mean"] for f in non])
         t = welch_t_test(a, b)
+        measured = f"{100 * (a.mean() / b.mean() - 1):+.1f}%: Welch over seeds p = {t['p']:.2g}"
+        met = bool(a.mean() < b.mean() and t["p"] < 0.05)
+        rudder = RESULTS / "X8_rudder.json"
+        if rudder.is_file():
+            te = json.loads(rudder.read_text())["travel_welch_over_episodes"]
+            measured += f", over episodes (the paper's test) p = {te['p']:.2g} (X8)"
+            met = f"over episodes{' and seeds' if met else ' only'}" if te["p"] < 0.05 else met
         add(
             "cooperative total travel significantly shorter than non-cooperative (p < 0.05)",
-            f"{100 * (a.mean() / b.mean() - 1):+.1f}%, Welch p = {t['p']:.2g} (X8)",
-            bool(a.mean() < b.mean() and t["p"] < 0.05),
+            measured,
+            met,
         )
     four = [r["final"] for r in (_load("X11") or []) if r["name"].startswith("maddpg_n4")]
     if four:

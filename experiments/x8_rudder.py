@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
+from marine_rl.analysis.stats import welch_t_test
 from marine_rl.checkpoint import load_checkpoint
 from marine_rl.evaluate import evaluate_policy
 from marine_rl.train import build_components
@@ -65,6 +66,8 @@ def rudder_profile(policy: Path, episodes: int, seed: int) -> dict:
         "path_over_straight": float((path[reached] / straight[reached]).mean()),
         "straight_line_m": float(straight.mean()),
         "path_length_m": float(path.mean()),
+        # per successful episode, both ships together: the paper's unit for its travel t-test
+        "total_path_m": [round(float(x), 1) for x in path[reached].sum(-1)],
     }
 
 
@@ -102,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
         result[mode] = [rudder_profile(p, args.episodes, args.seed) for p in policies]
         ratio = np.mean([r["path_over_straight"] for r in result[mode]])
         print(f"{mode}: path / straight line {ratio:.3f} ({len(policies)} policies)")
+    a, b = (np.concatenate([r["total_path_m"] for r in result[m]]) for m in result)
+    result["travel_welch_over_episodes"] = welch_t_test(a, b)
     result["sign"] = "rudder > 0 turns to starboard"
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "X8_rudder.json").write_text(json.dumps(result, indent=1) + "\n")
