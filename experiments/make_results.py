@@ -400,7 +400,12 @@ def row_generic(exp: str, fig: str, what: str, runs: list[dict]) -> tuple[str, s
     if not any(r["curve"] for r in runs):
         return ours, ""
     title = f"{exp} ({fig}): {what}"
-    path = learning_curves(runs, FIGURES / f"{exp}.png", title, PAPER_FINAL.get(exp))
+    baseline = None
+    calibration = RESULTS / "calibration.json"
+    if exp == "X1" and calibration.is_file():  # the paper's PID line: a PID that is not told
+        pid = json.loads(calibration.read_text())["navigation"]["pid_random_target"]
+        baseline = ("PID heading for a random landmark", pid["success"]["rate"])
+    path = learning_curves(runs, FIGURES / f"{exp}.png", title, PAPER_FINAL.get(exp), baseline)
     return ours, f"![{exp}]({path.relative_to(ROOT)})"
 
 
