@@ -14,6 +14,7 @@ experiment:
   checkpoint_interval: 50000
   threads: 1              # torch threads; 1 is fastest for these small networks on CPU
   progress: true
+  keep_best: false        # also save best.pt (best training-time evaluation) and score it: eval_best.json
   output_dir: null        # null = Hydra's run dir
 hydra:
   job:

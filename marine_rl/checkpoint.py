@@ -17,6 +17,7 @@ import torch
 from marine_rl.errors import ConfigError
 
 CHECKPOINT_NAME = "checkpoint.pt"
+BEST_NAME = "best.pt"  # the policy of the best training-time evaluation (experiment.keep_best)
 FORMAT_VERSION = 1
 
 

@@ -39,6 +39,10 @@ class ExperimentConfig:
     checkpoint_interval: int = 50_000  # frames between checkpoints
     threads: int = 1  # torch CPU threads (1 is fastest for these small networks)
     progress: bool = True  # progress bar on the terminal
+    # also keep the policy of the best training-time evaluation (best.pt) and score it on the
+    # final evaluation's episodes (eval_best.json): the final policy of an oscillating run
+    # need not be its best, and the selection episodes are not the scoring ones
+    keep_best: bool = False
     output_dir: str | None = None  # None: Hydra's run dir
 
     def validate(self) -> ExperimentConfig:

@@ -194,7 +194,7 @@ def train(raw: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     import torch
     import yaml
 
-    from marine_rl.checkpoint import CHECKPOINT_NAME, load_checkpoint
+    from marine_rl.checkpoint import BEST_NAME, CHECKPOINT_NAME, load_checkpoint
     from marine_rl.evaluate import evaluate_policy
 
     run, env, eval_env, algo = build_components(raw)
@@ -233,15 +233,33 @@ def train(raw: dict[str, Any], run_dir: Path) -> dict[str, Any]:
             counters["frames"],
         )
         (run_dir / "eval.json").write_text(json.dumps(summary, indent=2))
+        if exp.keep_best and (run_dir / BEST_NAME).is_file():
+            algo.load_state_dict(load_checkpoint(run_dir / BEST_NAME)["algo"])
+            best, _, _ = evaluate_policy(
+                final_env, algo.policy, run.scenario_name, exp.eval_seed + run.seed + 1
+            )
+            best.update(
+                frames=counters["best_frames"],
+                selection_success_rate=counters["best_success"],
+                selection_episodes=exp.eval_episodes,
+                scenario=run.scenario_name,
+                algo=run.algo["name"],
+            )
+            (run_dir / "eval_best.json").write_text(json.dumps(best, indent=2))
     logger.close()
     return summary
+
+
+def _policy_payload(run, algo, frames: int) -> dict[str, Any]:
+    """A checkpoint of the current policy alone (no replay buffer): what ``evaluate`` loads."""
+    return {"config": run.to_dict(), "algo": algo.state_dict(), "buffer": None, "frames": frames}
 
 
 def _loop(run, env, eval_env, algo, logger, run_dir, counters, resume) -> dict[str, Any]:
     from torchrl.collectors import Collector
     from tqdm import tqdm
 
-    from marine_rl.checkpoint import CHECKPOINT_NAME, save_checkpoint
+    from marine_rl.checkpoint import BEST_NAME, CHECKPOINT_NAME, save_checkpoint
     from marine_rl.evaluate import evaluate_policy
 
     exp = run.experiment
@@ -302,6 +320,9 @@ def _loop(run, env, eval_env, algo, logger, run_dir, counters, resume) -> dict[s
                 logger.scalars(
                     {f"eval/{k}": v for k, v in summary.items() if isinstance(v, int | float)}, step
                 )
+                if exp.keep_best and summary["success_rate"] > counters.get("best_success", -1.0):
+                    counters.update(best_success=summary["success_rate"], best_frames=step)
+                    save_checkpoint(run_dir / BEST_NAME, _policy_payload(run, algo, step))
             bar.update(batch.numel())
             bar.set_postfix(
                 ret=f"{stats.get('train/episode_return', float('nan')):.1f}",

@@ -10,6 +10,7 @@ import time
 
 import pytest
 import torch
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from marine_rl.checkpoint import load_checkpoint
 from marine_rl.envs.factory import load_conf
@@ -231,6 +232,23 @@ def test_export_drops_the_buffer_and_evaluates_like_the_run(tmp_path):
         assert evaluate_main([str(target), "episodes=20", "seed=5", "tag=check"]) == 0
     same = [json.loads((d / "eval_check.json").read_text()) for d in (run, model)]
     assert same[0] == same[1]
+
+
+def test_keep_best_saves_the_best_evaluated_policy_and_scores_it_on_the_final_episodes(tmp_path):
+    from marine_rl.evaluate import main as evaluate_main
+
+    summary = train(raw_config("navigation", "maddpg", frames=1200, keep_best=True), tmp_path)
+    curve = {}  # training-time evaluations, frames -> success
+    for path in glob.glob(str(tmp_path / "tb" / "**" / "events.*"), recursive=True):
+        acc = EventAccumulator(path)
+        acc.Reload()
+        curve.update({e.step: e.value for e in acc.Scalars("eval/success_rate")})
+    best = json.loads((tmp_path / "eval_best.json").read_text())
+    first_best = min(f for f, v in curve.items() if v == max(curve.values()))
+    assert best["frames"] == first_best and best["selection_success_rate"] == max(curve.values())
+    assert best["episodes"] == summary["episodes"] == 32  # the final evaluation's episodes
+    assert load_checkpoint(tmp_path / "best.pt")["frames"] == first_best
+    assert evaluate_main([str(tmp_path / "best.pt"), "episodes=8", "tag=best"]) == 0
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no GPU")
