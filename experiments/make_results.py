@@ -336,6 +336,8 @@ def row_x11(runs: list[dict]) -> tuple[str, str]:
     """Success and collisions by fleet size; per N the figure takes the longest-trained runs."""
     named = [("maddpg_n2", r["final"]) for r in (_load("X6") or []) if r["name"] == "maddpg"]
     named += [(r["name"], r["final"]) for r in runs]  # names maddpg_n<N>[_<variant>]
+    # experiment.keep_best: the best-evaluated policy, scored on the final episodes
+    named += [(f"{r['name']}_selected", r["best"]) for r in runs if "best" in r]
     by_name: dict[str, list[dict]] = defaultdict(list)
     for name, final in named:
         by_name[name].append(final)
@@ -343,12 +345,13 @@ def row_x11(runs: list[dict]) -> tuple[str, str]:
     for name, finals in sorted(by_name.items(), key=lambda kv: (kv[0].split("_")[1], kv[0])):
         n = int(name.split("_n")[1].split("_")[0])
         frames = finals[0]["frames"]
+        how = "best-evaluated policy, from" if name.endswith("_selected") else ""
         parts.append(
-            f"N = {n} ({frames / 1e3:.0f}k frames): success "
+            f"N = {n} ({how}{frames / 1e3:.0f}k frames): success "
             f"{_pct(np.mean([f['success_rate'] for f in finals]))}, collisions "
             f"{_pct(np.mean([f['collision_rate'] for f in finals]))} ({len(finals)} seed(s))"
         )
-        if n not in best or frames > best[n][0]["frames"]:
+        if not name.endswith("_selected") and (n not in best or frames > best[n][0]["frames"]):
             best[n] = finals
     success = {n: [f["success_rate"] for f in fs] for n, fs in best.items()}
     collision = {n: [f["collision_rate"] for f in fs] for n, fs in best.items()}
@@ -501,15 +504,26 @@ def goal_rows() -> list[str]:
             measured,
             met,
         )
-    four = [r["final"] for r in (_load("X11") or []) if r["name"].startswith("maddpg_n4")]
+    four = [r for r in (_load("X11") or []) if r["name"].startswith("maddpg_n4")]
     if four:
-        best4 = max(four, key=lambda f: f["success_rate"])
-        add(
-            "4 ships success ≥ 90%",
-            f"best run {_pct(best4['success_rate'])} ({best4['frames'] / 1e3:.0f}k frames), "
-            f"collisions {_pct(best4['collision_rate'])} (X11)",
-            best4["success_rate"] >= 0.9,
+        best4 = max((r["final"] for r in four), key=lambda f: f["success_rate"])
+        measured = (
+            f"final policies: best {_pct(best4['success_rate'])} ({best4['frames'] / 1e3:.0f}k "
+            f"frames), collisions {_pct(best4['collision_rate'])}"
         )
+        selected = [r["best"] for r in four if "best" in r]
+        met = best4["success_rate"] >= 0.9
+        if selected:
+            sel = max(selected, key=lambda f: f["success_rate"])
+            measured += (
+                f"; best-evaluated policy (`experiment.keep_best`, chosen at "
+                f"{sel['frames'] / 1e3:.0f}k frames on the training-time evaluations) on the "
+                f"{sel['episodes']} final episodes: {_pct(sel['success_rate'])} "
+                f"[{_pct(sel['success_ci95'][0])}, {_pct(sel['success_ci95'][1])}], collisions "
+                f"{_pct(sel['collision_rate'])}"
+            )
+            met = met or sel["success_rate"] >= 0.9
+        add("4 ships success ≥ 90%", measured + " (X11)", met)
     return lines + [""] + [f"- **{k}** {v}" for k, v in GOAL_NOTES.items()]
 
 

@@ -7,8 +7,9 @@ Each (algo, seed) is one ``python -m marine_rl.train`` run on the defaults (plus
 overrides) in ``runs/<experiment>/<algo>[_<channel>]_s<seed>``; a run that already has its
 ``eval.json`` is not trained again, and an interrupted one resumes from its checkpoint. ``--jobs``
 runs that many at once (one torch thread each). The collected file
-``experiments/results/<experiment>.json`` holds per run the final 1000-episode evaluation and the
-200-episode evaluation curve from TensorBoard; ``experiments/make_results.py`` summarises it.
+``experiments/results/<experiment>.json`` holds per run the final 1000-episode evaluation, the
+200-episode evaluation curve from TensorBoard and, with ``experiment.keep_best=true``, the
+best-evaluated policy's score on the final episodes; ``experiments/make_results.py`` summarises it.
 """
 
 from __future__ import annotations
@@ -104,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
                 "curve": curve(run_dir),
             }
         )
+        if (run_dir / "eval_best.json").is_file():  # experiment.keep_best=true
+            collected["runs"][-1]["best"] = json.loads((run_dir / "eval_best.json").read_text())
     collected["runs"].sort(key=lambda r: (r["name"], r["seed"]))
     out.write_text(json.dumps(collected, indent=1) + "\n")
     print(f"{out}: {len(collected['runs'])} runs")
