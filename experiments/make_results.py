@@ -440,7 +440,23 @@ def rows() -> list[str]:
 
 
 #: what limits a goal that is missed, and the experiment that shows it
-GOAL_NOTES: dict[str, str] = {}
+GOAL_NOTES: dict[str, str] = {
+    "Collision.": "Every failure is a collision (success + collision rate = 100%), so the ≤ 1% "
+    "collision bar means ≥ 99% success. Where they happen: every overtaking collision comes "
+    "after one ship has reached its goal, 82% in the step in which the second reaches its own, a "
+    "median 29.9 m beyond P, where the sampler puts the two overtaking goals only 11.6 m apart "
+    "on average (`experiments/collision_failures.py` on the 5 X6 seeds × 2000 episodes, "
+    "`collision_failures.json`; docs/scenarios.md). Channel noise is not the limit: with a "
+    "perfect channel seed 0 scores 95.1% with 4.9% collisions (AWGN 10 dB: 94.9%, 5.1%). "
+    "Training budget is part of it: 1.2M frames instead of 600k lift seed 0 to 95.9% with 4.1% "
+    "collisions and every encounter ≥ 92.3% (`goals.json`) — the success and per-encounter "
+    "goals then hold on that run, the collision goal does not.",
+    "Travel.": "Both modes sail close to the least possible travel: the path of a successful "
+    "ship is 1.085 (cooperative) and 1.095 (non-cooperative) times the straight line from its "
+    "start to its goal (`experiments/x8_rudder.py`), so no policy could be 13% shorter than our "
+    "non-cooperative one. The 1% that cooperation saves is significant over the 9324 successful "
+    "episodes (the paper's test) but not over the 5 + 5 training seeds.",
+}
 
 
 def _finals(exp: str, name: str) -> list[dict]:
