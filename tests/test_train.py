@@ -236,6 +236,7 @@ def test_export_drops_the_buffer_and_evaluates_like_the_run(tmp_path):
 
 def test_keep_best_saves_the_best_evaluated_policy_and_scores_it_on_the_final_episodes(tmp_path):
     from marine_rl.evaluate import main as evaluate_main
+    from marine_rl.export import export_run
 
     summary = train(raw_config("navigation", "maddpg", frames=1200, keep_best=True), tmp_path)
     curve = {}  # training-time evaluations, frames -> success
@@ -248,7 +249,10 @@ def test_keep_best_saves_the_best_evaluated_policy_and_scores_it_on_the_final_ep
     assert best["frames"] == first_best and best["selection_success_rate"] == max(curve.values())
     assert best["episodes"] == summary["episodes"] == 32  # the final evaluation's episodes
     assert load_checkpoint(tmp_path / "best.pt")["frames"] == first_best
-    assert evaluate_main([str(tmp_path / "best.pt"), "episodes=8", "tag=best"]) == 0
+    assert evaluate_main([str(tmp_path / "best.pt"), "episodes=8", "tag=check"]) == 0
+    export_run(tmp_path / "best.pt", tmp_path / "model")  # the best policy with its own score
+    assert json.loads((tmp_path / "model" / "eval.json").read_text()) == best
+    assert load_checkpoint(tmp_path / "model")["frames"] == first_best
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no GPU")
