@@ -345,7 +345,7 @@ def row_x11(runs: list[dict]) -> tuple[str, str]:
     for name, finals in sorted(by_name.items(), key=lambda kv: (kv[0].split("_")[1], kv[0])):
         n = int(name.split("_n")[1].split("_")[0])
         frames = finals[0]["frames"]
-        how = "best-evaluated policy, from" if name.endswith("_selected") else ""
+        how = "best-evaluated policy of " if name.endswith("_selected") else ""
         parts.append(
             f"N = {n} ({how}{frames / 1e3:.0f}k frames): success "
             f"{_pct(np.mean([f['success_rate'] for f in finals]))}, collisions "
@@ -353,12 +353,23 @@ def row_x11(runs: list[dict]) -> tuple[str, str]:
         )
         if not name.endswith("_selected") and (n not in best or frames > best[n][0]["frames"]):
             best[n] = finals
-    success = {n: [f["success_rate"] for f in fs] for n, fs in best.items()}
-    collision = {n: [f["collision_rate"] for f in fs] for n, fs in best.items()}
+    selected = {
+        int(name.split("_n")[1].split("_")[0]): fs
+        for name, fs in by_name.items()
+        if name.endswith("_selected")
+    }
+    panels = []
+    for key, label in (("success_rate", "success"), ("collision_rate", "collision rate")):
+        series = {"final policy": {n: [f[key] for f in fs] for n, fs in best.items()}}
+        if selected:
+            series["best-evaluated policy"] = {
+                n: [f[key] for f in fs] for n, fs in selected.items()
+            }
+        panels.append((f"ships N: {label}", series))
     rates_vs_level(
-        [("ships N: success", success), ("ships N: collision rate", collision)],
+        panels,
         FIGURES / "X11.png",
-        "X11: collision avoidance with more ships (MADDPG, longest-trained runs)",
+        "X11: collision avoidance with more ships (MADDPG; per N the longest-trained runs)",
         "rate [%]",
     )
     return "; ".join(parts), _figure("X11")

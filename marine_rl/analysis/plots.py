@@ -57,27 +57,32 @@ def learning_curves(
 
 
 def rates_vs_level(
-    panels: list[tuple[str, dict[float, list[float]]]],
+    panels: list[tuple[str, dict]],
     path: Path,
     title: str,
     ylabel: str = "success [%]",
 ) -> Path:
-    """One panel per ``(x label, {level: per-seed rates})``: the mean over seeds with its 95%
-    bootstrap interval (error bars) and the seeds as dots, against the level."""
+    """One panel per ``(x label, {level: per-seed rates})`` (or ``{series: {level: rates}}`` for
+    several lines): the mean over seeds with its 95% bootstrap interval (error bars) and the
+    seeds as dots, against the level."""
     from marine_rl.analysis.stats import bootstrap_ci
 
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2), dpi=120)
-    for ax, (xlabel, by_level) in zip(np.atleast_1d(axes), panels, strict=True):
-        levels = sorted(by_level)
-        means = np.array([np.mean(by_level[v]) for v in levels]) * 100
-        err = np.zeros((2, len(levels)))
-        for j, v in enumerate(levels):
-            if len(by_level[v]) > 1:
-                low, high = bootstrap_ci(np.array(by_level[v]))
-                err[:, j] = means[j] - 100 * low, 100 * high - means[j]
-        ax.errorbar(levels, means, yerr=err, fmt="o-", capsize=3)
-        for v in levels:
-            ax.plot([v] * len(by_level[v]), np.array(by_level[v]) * 100, "k.", ms=3, alpha=0.4)
+    for ax, (xlabel, data) in zip(np.atleast_1d(axes), panels, strict=True):
+        nested = data and isinstance(next(iter(data.values())), dict)
+        for i, (label, by_level) in enumerate((data if nested else {None: data}).items()):
+            levels = sorted(by_level)
+            means = np.array([np.mean(by_level[v]) for v in levels]) * 100
+            err = np.zeros((2, len(levels)))
+            for j, v in enumerate(levels):
+                if len(by_level[v]) > 1:
+                    low, high = bootstrap_ci(np.array(by_level[v]))
+                    err[:, j] = means[j] - 100 * low, 100 * high - means[j]
+            ax.errorbar(levels, means, yerr=err, fmt="o-", capsize=3, color=f"C{i}", label=label)
+            for v in levels:
+                ax.plot([v] * len(by_level[v]), np.array(by_level[v]) * 100, "k.", ms=3, alpha=0.4)
+        if nested:
+            ax.legend(fontsize=7)
         ax.set(xlabel=xlabel, ylabel=ylabel, ylim=(-2, 102))
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=10)

@@ -1,0 +1,73 @@
+seed: 0
+device: cpu
+scenario:
+  name: collision
+  r1: 45.0
+  r2: 90.0
+  weight_head_on: 1.0
+  weight_crossing: 1.0
+  weight_overtaking: 1.0
+  speed: 1.179
+  overtaken_speed_ratio_min: 0.55
+  overtaken_speed_ratio_max: 0.7
+  goal_distance: 30.0
+  radius_jitter: 4.0
+  bow_crossing_prob: 0.25
+  heading_jitter_deg: 1.0
+  head_on_jitter_deg: 3.0
+  crossing_course_min_deg: 45.0
+  crossing_course_max_deg: 135.0
+  overtaking_course_jitter_deg: 10.0
+  n_ships: 4
+  message_dim: 3
+  cooperative: true
+  ship: usv7
+  control_dt: 4.0
+  physics_dt: 1.5
+  compile_physics: false
+  max_steps: 40
+  goal_radius: 10.0
+  r_goal: 10.0
+  lambda_goal: -0.01
+  r_colregs: 0.2
+  turn_threshold_deg: 1.0
+  r_collision: 10.0
+  collision_distance: null
+  end_on_collision: true
+algo:
+  name: maddpg
+  actor_hidden: null
+  critic_hidden: null
+  lr_actor: null
+  lr_critic: null
+  batch_size: null
+  gamma: 0.95
+  tau: 0.01
+  buffer_size: 1000000
+  updates_per_batch: null
+  warmup_frames: 0
+  share_params: true
+  ou_sigma: null
+  ou_theta: 0.15
+  noise_init: 1.0
+  noise_end: 0.1
+  noise_anneal_frames: null
+  grad_clip: 1.0
+  action_penalty: 0.001
+  logit_penalty: null
+  bit_exploration: ou
+  bit_gradient: straight_through
+  gumbel_tau: 1.0
+channel: null
+experiment:
+  frames: 1500000
+  num_envs: 64
+  eval_interval: 50000
+  eval_episodes: 200
+  final_eval_episodes: 1000
+  eval_seed: 10000
+  checkpoint_interval: 50000
+  threads: 1
+  progress: false
+  keep_best: true
+  output_dir: /work/main/runs/X11c/maddpg_n4_1500k_best_s0

@@ -1,0 +1,60 @@
+seed: 0
+device: cpu
+scenario:
+  name: navigation
+  n_ships: 1
+  n_landmarks: 3
+  message_dim: null
+  ship: usv7
+  control_dt: 3.0
+  physics_dt: 1.5
+  compile_physics: false
+  max_steps: 25
+  goal_radius: 10.0
+  r_goal: 10.0
+  lambda_goal: -0.01
+  start_speed: 0.6
+  heading_jitter_deg: 10.0
+  sector_deg: 120.0
+  landmark_distance_min: 30.0
+  landmark_distance_max: 50.0
+  min_separation: 25.0
+  ship_spacing: 15.0
+algo:
+  name: maddpg
+  actor_hidden: null
+  critic_hidden: null
+  lr_actor: null
+  lr_critic: null
+  batch_size: null
+  gamma: 0.95
+  tau: 0.01
+  buffer_size: 1000000
+  updates_per_batch: null
+  warmup_frames: 0
+  share_params: true
+  ou_sigma: null
+  ou_theta: 0.15
+  noise_init: 1.0
+  noise_end: 0.1
+  noise_anneal_frames: null
+  grad_clip: 1.0
+  action_penalty: 0.001
+  logit_penalty: null
+  bit_exploration: ou
+  bit_gradient: straight_through
+  gumbel_tau: 1.0
+channel:
+  name: bsc
+  p_e: 0.0
+experiment:
+  frames: 100000
+  num_envs: 64
+  eval_interval: 50000
+  eval_episodes: 200
+  final_eval_episodes: 1000
+  eval_seed: 10000
+  checkpoint_interval: 50000
+  threads: 1
+  progress: false
+  output_dir: /work/main/runs/X2/maddpg_bsc_pe0.0_s0
