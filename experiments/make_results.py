@@ -109,21 +109,32 @@ EXPERIMENTS = {
 }
 #: where ours differs from the paper, and the measurement that explains it
 NOTES = {
-    "X1": "Blocked channel: the success rule (target reached within 25 steps, SPEC N4) lets a "
+    "X1": "IDDPG (99.5%, 99.5%) and MAPPO (97.8%, 100%; 2 seeds each) learn navigation as "
+    "well as MADDPG here. Blocked channel: the success rule (target reached within 25 steps, "
+    "SPEC N4) lets a "
     "ship that hears nothing tour the landmarks; the first landmark it reaches is the target in "
     "1 − wrong_landmark_first = 34.1% of the episodes (chance), against 97–99% with the channel "
     "(docs/training.md). Without the logit penalty (now a navigation default) seeds 1 and 2 froze "
     "with saturated actors at 47% and 10%.",
-    "X2": "Not reproduced: with the binary channel the straight-through Gumbel-softmax messages "
-    "carry no protocol — success is 35–48% at every P_e, P_e = 0 included, i.e. the blocked "
-    "channel's level (43.6%), where the paper's falls from its perfect-channel value with P_e. "
-    "X3 shows the same from the other side: each BSC policy needs the same steps whatever the "
-    "test P_e. One seed per P_e; the Gumbel head needs work (issue 7).",
+    "X2": "Reproduced for the BSC: success falls with the training P_e (89.8% → 52.5% from "
+    "P_e = 0 to 0.3). Seeds vary (P_e = 0: 65–98%); 100k frames per run (perfect-channel "
+    "navigation passes 95% at 77k). Before the fix of this issue every BSC speaker stayed at its "
+    "initialisation: TorchRL runs a loss's forward under ExplorationType.DETERMINISTIC, where our "
+    "Gumbel head took its argmax and passed no gradient (docs/training.md).",
+    "X3": "Reproduced: for every BSC policy the steps to the goal rise with the test P_e towards "
+    "the 25-step limit; policies trained at a larger P_e start higher at P_e = 0 and rise less, "
+    "and all meet at ≈ 22 steps at P_e = 0.5. Our PID minimum is 13.0 steps.",
     "X4": "Our perfect-channel navigation policies need ≈ 13.7 steps at 20 dB (paper ≈ 12.5: our "
     "calibrated PID needs 13.0) and degrade gracefully to ≈ 16 steps at 0 dB with no failure "
     "cliff, where the paper's fail below ≈ 5.8 dB.",
     "X6": "Ours is above the paper's 79.3%: r_goal is paid once on arrival (the paper's per-step "
-    "form let MADDPG farm it, docs/scenarios.md), and each group has its own OU process.",
+    "form let MADDPG farm it, docs/scenarios.md), and each group has its own OU process. MADDPG, "
+    "IDDPG and MAPPO end level (93.4 / 92.9 / 93.8%), where the paper's DDPG reached 52.7%. "
+    "Without communication (`maddpg_blocked`, messages zeroed) seed 0 still reaches 88.9% "
+    "(head-on 100%, crossing 84.6%, overtaking 82.1%; 11.1% collisions) against 94.9% with "
+    "messages: a fixed passing convention handles head-on encounters blind, and the messages "
+    "are worth ≈ 5 points, in crossing and overtaking — the paper found blind ships unable to "
+    "learn.",
     "X8": "Success agrees with the paper (no significant difference). Total travel does not: the "
     "cooperative ships travel 0.7% less, not significantly (5 seeds per arm), where the paper "
     "reports 13% less; each ship sails ≈ 103 m on average in both modes. The paper's test was "
