@@ -14,6 +14,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from channel_sweep import trained_label  # experiments/, beside this script
 
 from marine_rl.analysis.plots import grouped_bars, learning_curves, rates_vs_level
 from marine_rl.analysis.stats import bootstrap_ci, iqm, welch_t_test
@@ -116,17 +117,25 @@ NOTES = {
     "1 − wrong_landmark_first = 34.1% of the episodes (chance), against 97–99% with the channel "
     "(docs/training.md). Without the logit penalty (now a navigation default) seeds 1 and 2 froze "
     "with saturated actors at 47% and 10%.",
-    "X2": "Reproduced for the BSC: success falls with the training P_e (89.8% → 52.5% from "
-    "P_e = 0 to 0.3). Seeds vary (P_e = 0: 65–98%); 100k frames per run (perfect-channel "
+    "X2": "Reproduced: success falls with the training P_e (89.8% → 52.5% from P_e = 0 to 0.3) "
+    "and with the training σ² (94.4% → 89.8% → 76.5% at σ² = 0, 0.3, 1; 12 seeds each). "
+    "Seeds vary (P_e = 0: 65–98%); 100k frames per run (perfect-channel "
     "navigation passes 95% at 77k). Before the fix of this issue every BSC speaker stayed at its "
     "initialisation: TorchRL runs a loss's forward under ExplorationType.DETERMINISTIC, where our "
     "Gumbel head took its argmax and passed no gradient (docs/training.md).",
     "X3": "Reproduced: for every BSC policy the steps to the goal rise with the test P_e towards "
     "the 25-step limit; policies trained at a larger P_e start higher at P_e = 0 and rise less, "
     "and all meet at ≈ 22 steps at P_e = 0.5. Our PID minimum is 13.0 steps.",
-    "X4": "Our perfect-channel navigation policies need ≈ 13.7 steps at 20 dB (paper ≈ 12.5: our "
-    "calibrated PID needs 13.0) and degrade gracefully to ≈ 16 steps at 0 dB with no failure "
-    "cliff, where the paper's fail below ≈ 5.8 dB.",
+    "X4": "As in the paper, the policies trained under more noise are less sensitive to it: from "
+    "20 dB to 0 dB the steps rise by 3.8 (perfect-channel training), 2.5 (σ² = 0.3) and 1.6 "
+    "(σ² = 1). Unlike the paper there is no failure cliff below 5.8 dB, and at 20 dB ours need "
+    "15.1–16.0 steps (the paper ≈ 12.5; our PID needs 13.0): these are the X5 runs, 100k frames "
+    "each (the 400k-frame X1 policies need 13.7 at 20 dB and 16.4 at 0 dB).",
+    "X5": "As in the paper, the speakers trained under noise send more boundary values: "
+    "84.6% of message elements beyond ±0.9 with the perfect channel, 93.4% at σ² = 0.3 "
+    "(Welch over the 12 + 12 seeds p = 0.039) and 92.5% at σ² = 1 (p = 0.075). Our values are "
+    "the final deterministic policies' messages on 1000 held-out episodes, not messages logged "
+    "through training; even the perfect-channel speakers mostly saturate.",
     "X6": "Ours is above the paper's 79.3%: r_goal is paid once on arrival (the paper's per-step "
     "form let MADDPG farm it, docs/scenarios.md), and each group has its own OU process. MADDPG, "
     "IDDPG and MAPPO end level (93.4 / 92.9 / 93.8%), where the paper's DDPG reached 52.7%. "
@@ -245,20 +254,22 @@ def row_x2(runs: list[dict]) -> tuple[str, str]:
 
 
 def row_sweep(exp: str) -> tuple[str, str]:
+    """Mean steps (and success) by test level, one entry per training channel."""
     data = json.loads((RESULTS / f"{exp}.json").read_text())
-    pts = defaultdict(list)
+    groups: dict[str, list] = defaultdict(list)
     for r in data["runs"]:
-        for p in r["points"]:
-            pts[p["value"]].append((p["steps_mean"], p["success_rate"]))
-    ours = (
-        f"mean steps (success) by test {data['field']}: "
-        + ", ".join(
-            f"{v:g}: {np.mean([a for a, _ in x]):.1f} ({_pct(np.mean([b for _, b in x]))})"
-            for v, x in sorted(pts.items())
+        groups[trained_label(r["trained_channel"])].append(r["points"])
+    parts = []
+    for label, runs in sorted(groups.items()):
+        values = [p["value"] for p in runs[0]]
+        steps = np.array([[p["steps_mean"] for p in pts] for pts in runs]).mean(0)
+        success = np.array([[p["success_rate"] for p in pts] for pts in runs]).mean(0)
+        points = ", ".join(
+            f"{v:g}: {a:.1f} ({_pct(b)})" for v, a, b in zip(values, steps, success, strict=True)
         )
-        + f" — {len(data['runs'])} policies, {data['episodes']} episodes per point"
-    )
-    return ours, _figure(exp)
+        parts.append(f"**{label}** ({len(runs)} seeds): {points}")
+    ours = f"mean steps (success) by test {data['field']}:<br>" + "<br>".join(parts)
+    return ours + f" — {data['episodes']} episodes per point", _figure(exp)
 
 
 def row_x5(data: dict) -> tuple[str, str]:
@@ -271,6 +282,13 @@ def row_x5(data: dict) -> tuple[str, str]:
             f"**{level['name']}**: {_pct(level['boundary_share_mean'])}{ci} of message values "
             f"beyond ±{data['boundary']} ({len(level['seeds'])} seeds, success {_pct(success)})"
         )
+    base = next((lv for lv in data["levels"] if lv["name"] == "maddpg_perfect"), None)
+    if base is not None:
+        a = [x["boundary_share"] for x in base["seeds"]]
+        for level in data["levels"]:
+            if level is not base:
+                t = welch_t_test([x["boundary_share"] for x in level["seeds"]], a)
+                parts.append(f"{level['name']} vs perfect: Welch over seeds p = {t['p']:.2g}")
     return "<br>".join(parts) + f" — {data['episodes']} episodes per policy", _figure("X5")
 
 
