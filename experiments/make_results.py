@@ -144,16 +144,21 @@ NOTES = {
     "messages: a fixed passing convention handles head-on encounters blind, and the messages "
     "are worth ≈ 5 points, in crossing and overtaking — the paper found blind ships unable to "
     "learn.",
-    "X8": "Success agrees with the paper (no significant difference). Total travel does not: the "
-    "cooperative ships travel 0.7% less, not significantly (5 seeds per arm), where the paper "
-    "reports 13% less; each ship sails ≈ 103 m on average in both modes. The paper's test was "
-    "over episodes, ours is over training seeds.",
+    "X8": "Success agrees with the paper (no significant difference). Travel: cooperative "
+    "ships travel 0.7% less over the 5 + 5 training seeds (p = 0.77) and 1% less over the 9324 "
+    "successful episodes (p = 1e-4, the paper's unit), where the paper reports 13% less; both "
+    "modes sail within 9.5% of the straight line to the goal, so a 13% saving cannot arise "
+    "here. The give-way ship's rudder (x8_rudder.py) turns hard to starboard in the first steps "
+    "in both modes; in cooperative mode the stand-on ship helps, in non-cooperative mode it "
+    "holds 0 by construction.",
     "X9": "Our ships always manoeuvre (median course change 33–39° before the closest approach at "
     "every abs(R_a − R_b)): the learned convention turns early, so no bow-crossing threshold "
     "appears.",
     "X10": "As in the paper the norm is smallest near the meeting point and the slope on the "
     "distance to P is positive (weak: r = 0.09); unlike the paper the messages do not saturate "
     "after the meeting.",
+    "X11": "Beyond the paper (one seed per N): three ships reach 97.4% with 1.0% collisions at "
+    "600k frames; four need more frames and the best-evaluated policy (see Goals).",
     "X12": "The speaker–listener protocol did not form within 300k frames (mean final distance "
     "0.26 against the MADDPG paper's 0.133); the defaults (σ = 0.5, navigation's learning rates) "
     "collapsed after 50k frames.",
@@ -490,7 +495,16 @@ GOAL_NOTES: dict[str, str] = {
     "perfect channel seed 0 scores 95.1% with 4.9% collisions (AWGN 10 dB: 94.9%, 5.1%). "
     "Training budget is part of it: 1.2M frames instead of 600k lift seed 0 to 95.9% with 4.1% "
     "collisions and every encounter ≥ 92.3% (`goals.json`) — the success and per-encounter "
-    "goals then hold on that run, the collision goal does not.",
+    "goals then hold on that run, the collision goal does not. Nor is it the oscillation that "
+    "hid the four-ship result: the best-evaluated policy of the same 1.2M-frame run (97.5% of "
+    "its 200 selection episodes, at 870k frames) also scores 95.9% with 4.1% collisions on the "
+    "1000 final episodes (`maddpg_awgn_1200k_best`).",
+    "Four ships.": "Met by the best-evaluated policy, not by the final one: the 1.5M-frame run "
+    "oscillates (training-time evaluations 76–99% over its last 400k frames) and ends on a 75.4% "
+    "policy; `experiment.keep_best` keeps the 1.38M-frame one, 99.5% [98.8, 99.8] on 1000 "
+    "held-out episodes. One seed; the 600k-frame run reached 55.2% (the learning curve was still "
+    "rising). With N > 2 the sampler spreads the ships in bearing around P, so there is no "
+    "overtaking end game.",
     "Travel.": "Both modes sail close to the least possible travel: the path of a successful "
     "ship is 1.085 (cooperative) and 1.095 (non-cooperative) times the straight line from its "
     "start to its goal (`experiments/x8_rudder.py`), so no policy could be 13% shorter than our "
