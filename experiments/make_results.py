@@ -148,9 +148,10 @@ NOTES = {
     "ships travel 0.7% less over the 5 + 5 training seeds (p = 0.77) and 1% less over the 9324 "
     "successful episodes (p = 1e-4, the paper's unit), where the paper reports 13% less; both "
     "modes sail within 9.5% of the straight line to the goal, so a 13% saving cannot arise "
-    "here. The give-way ship's rudder (x8_rudder.py) turns hard to starboard in the first steps "
-    "in both modes; in cooperative mode the stand-on ship helps, in non-cooperative mode it "
-    "holds 0 by construction.",
+    "here. Rudder (x8_rudder.py, mean over crossing and overtaking episodes): the give-way ship "
+    "puts +42° (cooperative) or +31° (non-cooperative) of starboard rudder in the first step, "
+    "then ≈ −10° (port) over steps 6–11 back towards its goal; the cooperative stand-on ship's "
+    "mean rudder stays within −3° to +7°, the non-cooperative one holds 0 by construction.",
     "X9": "Our ships always manoeuvre (median course change 33–39° before the closest approach at "
     "every abs(R_a − R_b)): the learned convention turns early, so no bow-crossing threshold "
     "appears.",
