@@ -29,15 +29,16 @@ EXPERIMENTS = {
         "Fig. 3b",
         "navigation N=1, success by algorithm and channel",
         "MADDPG 84.2%, blocked < 5%",
-        "python experiments/seeds.py X1 --scenario navigation --algos maddpg,iddpg,mappo; "
-        "... --algos maddpg --channel blocked",
+        "python experiments/seeds.py X1 --scenario navigation --algos maddpg (seeds 0-4; "
+        "--algos iddpg,mappo --seeds 0-1; --algos maddpg --channel blocked --seeds 0)",
     ),
     "X2": (
         "Fig. 3e",
         "navigation trained under BSC P_e / AWGN σ²: success",
         "falls with P_e",
         "python experiments/seeds.py X2 --scenario navigation --channel bsc --tag pe0.1 --set "
-        "channel.p_e=0.1 experiment.frames=100000 --seeds 0-4 (and p_e = 0, 0.2, 0.3); AWGN: "
+        "channel.p_e=0.1 experiment.frames=100000 --seeds 0-2 (and p_e = 0.2, 0.3; p_e = 0 with "
+        "--seeds 0-4); AWGN: "
         "the X5 runs",
     ),
     "X3": (
@@ -66,7 +67,8 @@ EXPERIMENTS = {
         "Fig. 4c",
         "collision N=2 (AWGN 10 dB), success by algorithm",
         "MADDPG 79.3%, DDPG 52.7%",
-        "python experiments/seeds.py X6 --scenario collision --algos maddpg,iddpg,mappo",
+        "python experiments/seeds.py X6 --scenario collision --algos maddpg (seeds 0-4; "
+        "--algos iddpg,mappo --seeds 0-2; --algos maddpg --channel blocked --seeds 0)",
     ),
     "X7": (
         "Fig. 4i",
@@ -79,7 +81,9 @@ EXPERIMENTS = {
         "cooperative vs non-cooperative: success and travel t-tests",
         "success p > 0.05; travel 13% shorter, significant",
         "python experiments/seeds.py X8 --scenario collision --tag noncoop "
-        "--set scenario.cooperative=false (cooperative arm: X6 MADDPG)",
+        "--set scenario.cooperative=false (cooperative arm: X6 MADDPG); python "
+        "experiments/x8_rudder.py --coop runs/X6/maddpg_s{0..4} --noncoop "
+        "runs/X8/maddpg_noncoop_s{0..4}",
     ),
     "X9": (
         "§5.3",
@@ -98,7 +102,8 @@ EXPERIMENTS = {
         "collision with N = 3, 4, 6 ships",
         "— (goal: 4 ships ≥ 90%)",
         "python experiments/seeds.py X11 --scenario collision --tag n4 --set scenario.n_ships=4 "
-        "(and n3; n4_1500k adds experiment.frames=1500000); N = 2 is X6",
+        "--seeds 0 (and n3; n4_1500k_best adds experiment.frames=1500000 "
+        "experiment.keep_best=true); N = 2 is X6",
     ),
     "X12": (
         "beyond",
@@ -619,6 +624,14 @@ def main() -> int:
         "## Where ours differs",
         "",
         *[f"- **{exp}.** {text}" for exp, text in NOTES.items()],
+        "",
+        "## Commands behind each row",
+        "",
+        *[f"- **{exp}.** `{command}`" for exp, (*_, command) in EXPERIMENTS.items()],
+        "- **Goals.** `python experiments/seeds.py goals --scenario collision --channel perfect "
+        "--seeds 0` and `... --channel awgn --tag 1200k --set experiment.frames=1200000` (and "
+        "`1200k_best` with `experiment.keep_best=true`); `python experiments/collision_failures.py"
+        " runs/X6/maddpg_s{0..4}`",
         "",
     ]
     (ROOT / "RESULTS.md").write_text("\n".join(text))
