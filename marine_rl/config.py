@@ -14,7 +14,7 @@ from typing import Any
 
 from marine_rl.comm.channels import ChannelConfig
 from marine_rl.envs.factory import SCENARIOS, scenario_config
-from marine_rl.errors import ConfigError, check_range
+from marine_rl.errors import ConfigError, check_bools, check_range
 from marine_rl.paths import CONF_DIR
 
 #: Per scenario: training frames (env steps) and parallel envs that finish on a 2-core CPU within
@@ -46,6 +46,7 @@ class ExperimentConfig:
     output_dir: str | None = None  # None: Hydra's run dir
 
     def validate(self) -> ExperimentConfig:
+        check_bools("experiment.", self)
         if self.frames is not None:
             check_range("experiment.frames", self.frames, 1, None)
         if self.num_envs is not None:

@@ -1,5 +1,7 @@
 """The one error type that user-facing entry points turn into a one-line message (SPEC Q1)."""
 
+import dataclasses
+
 
 class ConfigError(ValueError):
     """A user-supplied value (config field, CLI argument, file) is missing or out of range.
@@ -25,6 +27,15 @@ def check_range(
         right = "inf)" if high is None else f"{high:g}{']' if high_inclusive else ')'}"
         raise ConfigError(f"{field}={value!r} is out of range: allowed {left}, {right}")
     return value
+
+
+def check_bools(prefix: str, config) -> None:
+    """Raise :class:`ConfigError` for a dataclass field typed ``bool`` that holds anything else
+    (``experiment.keep_best=maybe`` arrives as the string ``'maybe'``)."""
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if f.type in ("bool", bool) and not isinstance(value, bool):
+            raise ConfigError(f"{prefix}{f.name}={value!r}: allowed true or false")
 
 
 def check_fields(data, schema, scenario: str) -> None:

@@ -151,6 +151,14 @@ def test_sigterm_leaves_a_checkpoint_and_resume_matches_an_uninterrupted_run(tmp
             ["+scenario=collision", "+algo=maddpg", "experiment.output_dir=/proc/forbidden"],
             "is not writable",
         ),
+        (
+            ["+scenario=navigation", "+algo=maddpg", "experiment.keep_best=maybe"],
+            "experiment.keep_best='maybe': allowed true or false",
+        ),
+        (
+            ["+scenario=collision", "+algo=mappo", "scenario.cooperative=sometimes"],
+            "cooperative='sometimes': allowed true or false",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_trains_nothing(tmp_path, args, needle):

@@ -30,7 +30,7 @@ from torchrl.modules import OrnsteinUhlenbeckProcessModule
 from torchrl.objectives import LossModule, SoftUpdate
 
 from marine_rl.algos.networks import make_actor, make_critic
-from marine_rl.errors import ConfigError, check_range
+from marine_rl.errors import ConfigError, check_bools, check_range
 
 
 class MADDPGLoss(LossModule):
@@ -139,6 +139,7 @@ class MADDPGConfig:
 
     def validate(self) -> MADDPGConfig:
         """Raise :class:`ConfigError` naming the first bad field."""
+        check_bools("algo.", self)
         if self.name not in ("maddpg", "iddpg"):
             raise ConfigError(f"algo.name={self.name!r}: choose maddpg or iddpg")
         for field_name in ("lr_actor", "lr_critic"):

@@ -48,7 +48,7 @@ from torchrl.objectives import IPPOLoss, MAPPOLoss, ValueEstimators
 
 from marine_rl.algos.maddpg import group_dims
 from marine_rl.algos.networks import _Concat, mlp
-from marine_rl.errors import ConfigError, check_range
+from marine_rl.errors import ConfigError, check_bools, check_range
 
 LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
 
@@ -77,6 +77,7 @@ class MAPPOConfig:
 
     def validate(self) -> MAPPOConfig:
         """Raise :class:`ConfigError` naming the first bad field."""
+        check_bools("algo.", self)
         if self.name not in ("mappo", "ippo"):
             raise ConfigError(f"algo.name={self.name!r}: choose mappo or ippo")
         check_range("algo.lr", self.lr, 0.0, 1.0, low_inclusive=False)

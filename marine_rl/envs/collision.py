@@ -43,7 +43,7 @@ from marine_rl.envs.base import (
     message_spec,
 )
 from marine_rl.envs.encounters import EncounterConfig, sample_fleet
-from marine_rl.errors import ConfigError, check_range
+from marine_rl.errors import ConfigError, check_bools, check_range
 
 OBS_DIM = 11
 
@@ -71,6 +71,7 @@ class CollisionConfig(EncounterConfig):
 
     def validate(self) -> CollisionConfig:
         """Raise :class:`ConfigError` naming the first bad field and its allowed range."""
+        check_bools("", self)
         for name in ("n_ships", "message_dim", "max_steps"):
             if not isinstance(getattr(self, name), int):
                 raise ConfigError(f"{name}={getattr(self, name)!r} must be an integer")

@@ -43,7 +43,7 @@ from marine_rl.envs.base import (
     message_spec,
 )
 from marine_rl.envs.colregs import wrap_to_pi
-from marine_rl.errors import ConfigError, check_range
+from marine_rl.errors import ConfigError, check_bools, check_range
 
 _REJECTION_TRIES = 32
 _REJECTION_ROUNDS = 64  # 2048 candidates per env: default geometry accepts 8.5% of them
@@ -74,6 +74,7 @@ class NavigationConfig:
 
     def validate(self) -> NavigationConfig:
         """Raise :class:`ConfigError` naming the first bad field and its allowed range."""
+        check_bools("", self)
         check_range("n_ships", self.n_ships, 1, None)
         check_range("n_landmarks", self.n_landmarks, 1, None)
         if self.message_dim is not None:
