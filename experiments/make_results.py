@@ -68,7 +68,7 @@ EXPERIMENTS = {
         "collision N=2 (AWGN 10 dB), success by algorithm",
         "MADDPG 79.3%, DDPG 52.7%",
         "python experiments/seeds.py X6 --scenario collision --algos maddpg (seeds 0-4; "
-        "--algos iddpg,mappo --seeds 0-2; --algos maddpg --channel blocked --seeds 0)",
+        "--algos iddpg,mappo --seeds 0-4; --algos maddpg --channel blocked --seeds 0)",
     ),
     "X7": (
         "Fig. 4i",
@@ -143,7 +143,8 @@ NOTES = {
     "through training; even the perfect-channel speakers mostly saturate.",
     "X6": "Ours is above the paper's 79.3%: r_goal is paid once on arrival (the paper's per-step "
     "form let MADDPG farm it, docs/scenarios.md), and each group has its own OU process. MADDPG, "
-    "IDDPG and MAPPO end level (93.4 / 92.9 / 93.8%), where the paper's DDPG reached 52.7%. "
+    "IDDPG and MAPPO end level (93.4 / 94.6 / 94.6%, 5 seeds each), where the paper's DDPG "
+    "reached 52.7%. "
     "Without communication (`maddpg_blocked`, messages zeroed) seed 0 still reaches 88.9% "
     "(head-on 100%, crossing 84.6%, overtaking 82.1%; 11.1% collisions) against 94.9% with "
     "messages: a fixed passing convention handles head-on encounters blind, and the messages "
