@@ -24,10 +24,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
+from marine_rl.analysis.plots import save_figure
 from marine_rl.checkpoint import load_checkpoint
 from marine_rl.envs.factory import load_conf
-from marine_rl.evaluate import evaluate_policy
-from marine_rl.train import build_components
+from marine_rl.evaluate import evaluate_checkpoint
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
@@ -38,9 +38,7 @@ def sweep(policy: Path, channel: str, field: str, values, episodes: int, seed: i
     out = []
     for value in values:
         config = {**ckpt["config"], "channel": {**load_conf("channel", channel), field: value}}
-        run, _, env, algo = build_components(config, eval_episodes=episodes)
-        algo.load_state_dict(ckpt["algo"])
-        summary, per_episode, _ = evaluate_policy(env, algo.policy, run.scenario_name, seed)
+        _, summary, per_episode, _ = evaluate_checkpoint(policy, episodes, seed, config)
         out.append(
             {
                 "value": value,
@@ -113,10 +111,7 @@ def figure(result: dict, path: Path) -> None:
         xlabel=f"test {result['channel']} {result['field']}", ylabel="mean steps (failures = 25)"
     )
     ax.legend(fontsize=6)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 if __name__ == "__main__":

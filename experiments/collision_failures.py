@@ -18,20 +18,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from marine_rl.checkpoint import load_checkpoint
 from marine_rl.envs.colregs import Encounter
-from marine_rl.evaluate import evaluate_policy
-from marine_rl.train import build_components
+from marine_rl.evaluate import evaluate_checkpoint
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
 
 
 def failures(policy: Path, episodes: int, seed: int) -> dict:
-    ckpt = load_checkpoint(policy)
-    run, _, env, algo = build_components(ckpt["config"], eval_episodes=episodes)
-    algo.load_state_dict(ckpt["algo"])
-    _, per_episode, rollout = evaluate_policy(env, algo.policy, run.scenario_name, seed)
+    _, _, per_episode, rollout = evaluate_checkpoint(policy, episodes, seed)
     info = rollout.get(("next", "ships", "info"))
     rows = torch.arange(rollout.shape[0])
     step = info.get("collided")[..., 0].float().argmax(-1)  # first collision step [B]

@@ -23,20 +23,15 @@ import numpy as np
 import torch
 
 from marine_rl.analysis.messages import analyse, messages_from_rollout
-from marine_rl.checkpoint import load_checkpoint
-from marine_rl.evaluate import evaluate_policy
-from marine_rl.train import build_components
+from marine_rl.analysis.plots import save_figure
+from marine_rl.evaluate import evaluate_checkpoint
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
 
 
 def run(policy_dir: Path, episodes: int, seed: int) -> dict:
-    ckpt = load_checkpoint(policy_dir)
-    config = ckpt["config"]
-    run_cfg, _, env, algo = build_components(config, eval_episodes=episodes)
-    algo.load_state_dict(ckpt["algo"])
-    summary, _, rollout = evaluate_policy(env, algo.policy, run_cfg.scenario_name, seed)
+    _, summary, _, rollout = evaluate_checkpoint(policy_dir, episodes, seed)
     out = analyse(**messages_from_rollout(rollout))
     out["policy"] = str(policy_dir)
     out["eval_seed"] = seed
@@ -64,10 +59,7 @@ def figure(result: dict, path: Path) -> None:
     im = axes[2].imshow(grid.T, origin="lower", extent=(-ext, ext, -ext, ext), cmap="viridis")
     axes[2].set(xlabel="x − P_x [m]", ylabel="y − P_y [m]", title="(l) mean norm, 31 × 31")
     fig.colorbar(im, ax=axes[2], fraction=0.046)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -26,10 +26,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
+from marine_rl.analysis.plots import save_figure
 from marine_rl.analysis.stats import bootstrap_ci
-from marine_rl.checkpoint import load_checkpoint
-from marine_rl.evaluate import evaluate_policy
-from marine_rl.train import build_components
+from marine_rl.evaluate import evaluate_checkpoint
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
@@ -39,10 +38,7 @@ BOUNDARY = 0.9
 
 def speaker_messages(run_dir: Path, episodes: int, seed: int) -> tuple[np.ndarray, float]:
     """The speaker's message elements of every live step, and the success rate."""
-    ckpt = load_checkpoint(run_dir)
-    run, _, env, algo = build_components(ckpt["config"], eval_episodes=episodes)
-    algo.load_state_dict(ckpt["algo"])
-    summary, _, rollout = evaluate_policy(env, algo.policy, run.scenario_name, seed)
+    _, summary, _, rollout = evaluate_checkpoint(run_dir, episodes, seed)
     done = rollout.get(("next", "done"))[..., 0]  # [B, T]
     live = (done.cumsum(-1) - done.long()) == 0  # steps up to and including the first done
     message = rollout.get(("speaker", "action"))[:, :, 0]  # [B, T, k]
@@ -110,10 +106,7 @@ def figure(result: dict, path: Path) -> None:
             xlabel="speaker message value",
         )
     np.atleast_1d(axes)[0].set_ylabel("density")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 if __name__ == "__main__":

@@ -24,10 +24,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
+from marine_rl.analysis.plots import save_figure
 from marine_rl.analysis.stats import welch_t_test
-from marine_rl.checkpoint import load_checkpoint
-from marine_rl.evaluate import evaluate_policy
-from marine_rl.train import build_components
+from marine_rl.evaluate import evaluate_checkpoint
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
@@ -35,10 +34,7 @@ RESULTS = ROOT / "experiments" / "results"
 
 def rudder_profile(policy: Path, episodes: int, seed: int) -> dict:
     """Mean rudder angle per step of the give-way and stand-on ships, and travel vs the bound."""
-    ckpt = load_checkpoint(policy)
-    run, _, env, algo = build_components(ckpt["config"], eval_episodes=episodes)
-    algo.load_state_dict(ckpt["algo"])
-    _, per_episode, rollout = evaluate_policy(env, algo.policy, run.scenario_name, seed)
+    _, _, per_episode, rollout = evaluate_checkpoint(policy, episodes, seed)
     info = rollout.get(("ships", "info"))
     done = rollout.get(("next", "done"))[..., 0]  # [B, T]
     live = (done.cumsum(-1) - done.long()) == 0
@@ -86,10 +82,7 @@ def figure(result: dict, path: Path) -> None:
     axes[0].set_ylabel("mean rudder angle [deg] (+ starboard)")
     axes[0].legend(fontsize=7)
     fig.suptitle("X8 (Fig. 4f, g): rudder angle vs step, crossing and overtaking", fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,10 +25,8 @@ import numpy as np
 import torch
 
 from marine_rl.analysis.stats import logistic_threshold
-from marine_rl.checkpoint import load_checkpoint
 from marine_rl.envs.colregs import Encounter
-from marine_rl.evaluate import evaluate_policy
-from marine_rl.train import build_components
+from marine_rl.evaluate import evaluate_checkpoint
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
@@ -37,10 +35,7 @@ RESULTS = ROOT / "experiments" / "results"
 def episodes(policy_dir: Path, n: int, seed: int) -> dict[str, np.ndarray]:
     """Per head-on/crossing episode: |R_a − R_b| [m], largest course change before the closest
     approach [deg], success."""
-    ckpt = load_checkpoint(policy_dir)
-    run, _, env, algo = build_components(ckpt["config"], eval_episodes=n)
-    algo.load_state_dict(ckpt["algo"])
-    _, per_episode, rollout = evaluate_policy(env, algo.policy, run.scenario_name, seed)
+    _, _, per_episode, rollout = evaluate_checkpoint(policy_dir, n, seed)
     info = rollout.get(("ships", "info"))
     pos, heading = info.get("position").numpy(), info.get("heading").numpy()  # [E, T, 2, (2)]
     done = rollout.get(("next", "done"))[..., 0].numpy()

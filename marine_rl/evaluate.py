@@ -54,6 +54,23 @@ def evaluate_policy(
     return summary, per_episode, rollout
 
 
+def evaluate_checkpoint(
+    path: Path, episodes: int, seed: int, config: dict[str, Any] | None = None
+) -> tuple[Any, dict[str, Any], dict[str, torch.Tensor], TensorDictBase]:
+    """Load a run directory or checkpoint and run its deterministic policy on ``episodes``
+    episodes seeded ``seed``; ``config`` replaces the checkpoint's (e.g. another channel).
+
+    Returns (run config, summary, per-episode tensors, the rollout).
+    """
+    from marine_rl.train import build_components  # train imports this module
+
+    ckpt = load_checkpoint(path)
+    run, _, env, algo = build_components(config or ckpt["config"], eval_episodes=episodes)
+    algo.load_state_dict(ckpt["algo"])
+    summary, per_episode, rollout = evaluate_policy(env, algo.policy, run.scenario_name, seed)
+    return run, summary, per_episode, rollout
+
+
 def _parse(argv: list[str]) -> tuple[Path, dict[str, str], str | None, dict[str, str]]:
     if not argv or "=" in argv[0]:
         raise ConfigError(

@@ -12,6 +12,16 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 
+def save_figure(fig, path: Path) -> Path:
+    """Lay out, write (making the folder) and close ``fig``; return ``path``."""
+    path = Path(path)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def learning_curves(
     runs: list[dict],
     path: Path,
@@ -48,12 +58,7 @@ def learning_curves(
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def rates_vs_level(
@@ -86,12 +91,7 @@ def rates_vs_level(
         ax.set(xlabel=xlabel, ylabel=ylabel, ylim=(-2, 102))
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def grouped_bars(
@@ -117,9 +117,4 @@ def grouped_bars(
     ax.title.set_fontsize(10)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
