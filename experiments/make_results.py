@@ -29,16 +29,15 @@ EXPERIMENTS = {
         "Fig. 3b",
         "navigation N=1, success by algorithm and channel",
         "MADDPG 84.2%, blocked < 5%",
-        "python experiments/seeds.py X1 --scenario navigation --algos maddpg (seeds 0-4; "
-        "--algos iddpg,mappo --seeds 0-1; --algos maddpg --channel blocked --seeds 0)",
+        "python experiments/seeds.py X1 --scenario navigation --algos maddpg,iddpg,mappo "
+        "--seeds 0-4; ... --algos maddpg --channel blocked --seeds 0-4",
     ),
     "X2": (
         "Fig. 3e",
         "navigation trained under BSC P_e / AWGN σ²: success",
         "falls with P_e",
         "python experiments/seeds.py X2 --scenario navigation --channel bsc --tag pe0.1 --set "
-        "channel.p_e=0.1 experiment.frames=100000 --seeds 0-2 (and p_e = 0.2, 0.3; p_e = 0 with "
-        "--seeds 0-4); AWGN: "
+        "channel.p_e=0.1 experiment.frames=100000 --seeds 0-4 (and p_e = 0, 0.2, 0.3); AWGN: "
         "the X5 runs",
     ),
     "X3": (
@@ -46,14 +45,14 @@ EXPERIMENTS = {
         "BSC policies tested across P_e: steps to goal",
         "rises with P_e",
         "python experiments/channel_sweep.py X3 --channel bsc --field p_e --values "
-        "0,0.1,0.2,0.3,0.4,0.5 --episodes 500 runs/X2/maddpg_bsc_pe*_s[0-4]",
+        "0,0.1,0.2,0.3,0.4,0.5 runs/X2/maddpg_bsc_pe*_s[0-4]",
     ),
     "X4": (
         "Fig. 3g",
         "AWGN policies tested across SNR: steps to goal",
         "≈ 12.5 at 20 dB, failure below ≈ 5.8 dB",
         "python experiments/channel_sweep.py X4 --channel awgn --field snr_db --values "
-        "0,2.5,5,7.5,10,15,20 --episodes 500 runs/X5/maddpg_*_s[0-4]",
+        "0,2.5,5,7.5,10,15,20 runs/X5/maddpg_*_s[0-4]",
     ),
     "X5": (
         "Fig. 3h",
@@ -67,8 +66,8 @@ EXPERIMENTS = {
         "Fig. 4c",
         "collision N=2 (AWGN 10 dB), success by algorithm",
         "MADDPG 79.3%, DDPG 52.7%",
-        "python experiments/seeds.py X6 --scenario collision --algos maddpg (seeds 0-4; "
-        "--algos iddpg,mappo --seeds 0-4; --algos maddpg --channel blocked --seeds 0)",
+        "python experiments/seeds.py X6 --scenario collision --algos maddpg,iddpg,mappo "
+        "--seeds 0-4; ... --algos maddpg --channel blocked --seeds 0-4",
     ),
     "X7": (
         "Fig. 4i",
@@ -115,27 +114,29 @@ EXPERIMENTS = {
 }
 #: where ours differs from the paper, and the measurement that explains it
 NOTES = {
-    "X1": "IDDPG (99.5%, 99.5%) and MAPPO (97.8%, 100%; 2 seeds each) learn navigation as "
-    "well as MADDPG here. Blocked channel: the success rule (target reached within 25 steps, "
-    "SPEC N4) lets a "
-    "ship that hears nothing tour the landmarks; the first landmark it reaches is the target in "
-    "1 − wrong_landmark_first = 34.1% of the episodes (chance), against 97–99% with the channel "
-    "(docs/training.md). Without the logit penalty (now a navigation default) seeds 1 and 2 froze "
-    "with saturated actors at 47% and 10%.",
-    "X2": "Reproduced: success falls with the training P_e (89.8% → 52.5% from P_e = 0 to 0.3) "
-    "and with the training σ² (94.4% → 89.8% → 76.5% at σ² = 0, 0.3, 1; 12 seeds each). "
-    "Seeds vary (P_e = 0: 65–98%); 100k frames per run (perfect-channel "
-    "navigation passes 95% at 77k). Before the fix of this issue every BSC speaker stayed at its "
-    "initialisation: TorchRL runs a loss's forward under ExplorationType.DETERMINISTIC, where our "
-    "Gumbel head took its argmax and passed no gradient (docs/training.md).",
+    "X1": "IDDPG (99.1%) and MAPPO (98.8%; 5 seeds each) learn navigation as well as MADDPG "
+    "here. Blocked channel (43.4%, 5 seeds): the success rule (target reached within 25 steps, "
+    "SPEC N4) lets a ship that hears nothing tour the landmarks; the first landmark it reaches "
+    "is the target in 1 − wrong_landmark_first = 35.0% of the episodes (chance: 33.3%), against "
+    "94–98% with the channel (docs/training.md). Without the logit penalty (now a navigation "
+    "default) seeds 1 and 2 froze with saturated actors at 47% and 10%.",
+    "X2": "Reproduced: success falls with the training P_e (89.8% → 78.8% → 68.7% → 50.8% at "
+    "P_e = 0, 0.1, 0.2, 0.3; 5 seeds each) and with the training σ² (94.4% → 89.8% → 76.5% at "
+    "σ² = 0, 0.3, 1; 12 seeds each). Seeds vary (P_e = 0: 65–98%); 100k frames per run "
+    "(perfect-channel navigation passes 95% at 77k). Before the fix of this issue every BSC "
+    "speaker stayed at its initialisation: TorchRL runs a loss's forward under "
+    "ExplorationType.DETERMINISTIC, where our Gumbel head took its argmax and passed no gradient "
+    "(docs/training.md).",
     "X3": "Reproduced: for every BSC policy the steps to the goal rise with the test P_e towards "
     "the 25-step limit; policies trained at a larger P_e start higher at P_e = 0 and rise less, "
     "and all meet at ≈ 22 steps at P_e = 0.5. Our PID minimum is 13.0 steps.",
     "X4": "As in the paper, the policies trained under more noise are less sensitive to it: from "
-    "20 dB to 0 dB the steps rise by 3.8 (perfect-channel training), 2.5 (σ² = 0.3) and 1.6 "
+    "20 dB to 0 dB the steps rise by 3.6 (perfect-channel training), 2.3 (σ² = 0.3) and 1.4 "
     "(σ² = 1). Unlike the paper there is no failure cliff below 5.8 dB, and at 20 dB ours need "
-    "15.1–16.0 steps (the paper ≈ 12.5; our PID needs 13.0): these are the X5 runs, 100k frames "
-    "each (the 400k-frame X1 policies need 13.7 at 20 dB and 16.4 at 0 dB).",
+    "15.2–16.1 steps (the paper ≈ 12.5; our PID needs 13.0): these are the X5 runs, 100k frames "
+    "each. The 400k-frame X1 MADDPG policies need 13.7 steps (100% success) at 20 dB and 16.3 "
+    "(86.7%) at 0 dB (`python experiments/channel_sweep.py X4_x1 --channel awgn --field snr_db "
+    "--values 0,20 runs/X1/maddpg_s[0-4]`, `X4_x1.json`).",
     "X5": "As in the paper, the speakers trained under noise send more boundary values: "
     "84.6% of message elements beyond ±0.9 with the perfect channel, 93.4% at σ² = 0.3 "
     "(Welch over the 12 + 12 seeds p = 0.039) and 92.5% at σ² = 1 (p = 0.075). Our values are "
@@ -144,12 +145,12 @@ NOTES = {
     "X6": "Ours is above the paper's 79.3%: r_goal is paid once on arrival (the paper's per-step "
     "form let MADDPG farm it, docs/scenarios.md), and each group has its own OU process. MADDPG, "
     "IDDPG and MAPPO end level (93.4 / 94.6 / 94.6%, 5 seeds each), where the paper's DDPG "
-    "reached 52.7%. "
-    "Without communication (`maddpg_blocked`, messages zeroed) seed 0 still reaches 88.9% "
-    "(head-on 100%, crossing 84.6%, overtaking 82.1%; 11.1% collisions) against 94.9% with "
-    "messages: a fixed passing convention handles head-on encounters blind, and the messages "
-    "are worth ≈ 5 points, in crossing and overtaking — the paper found blind ships unable to "
-    "learn.",
+    "reached 52.7%. Without communication (`maddpg_blocked`, messages zeroed, 5 seeds) the "
+    "ships still reach 90.1% [85.3, 93.6] against 93.4% with messages (Welch over seeds "
+    "p = 0.28): head-on 98.8 vs 100%, crossing 90.9 vs 94.6%, overtaking 80.8 vs 85.7%, "
+    "collisions 8.7 vs 6.6%. A passing convention learned blind handles most encounters; the "
+    "messages add ≈ 3 points, mostly in crossing and overtaking, not significant over 5 seeds "
+    "— the paper found blind ships unable to learn.",
     "X8": "Success agrees with the paper (no significant difference). Travel: cooperative "
     "ships travel 0.7% less over the 5 + 5 training seeds (p = 0.77) and 1% less over the 9324 "
     "successful episodes (p = 1e-4, the paper's unit), where the paper reports 13% less; both "
@@ -377,8 +378,13 @@ def row_x11(runs: list[dict]) -> tuple[str, str]:
     """Success and collisions by fleet size; per N the figure takes the longest-trained runs."""
     named = [("maddpg_n2", r["final"]) for r in (_load("X6") or []) if r["name"] == "maddpg"]
     named += [(r["name"], r["final"]) for r in runs]  # names maddpg_n<N>[_<variant>]
-    # experiment.keep_best: the best-evaluated policy, scored on the final episodes
-    named += [(f"{r['name']}_selected", r["best"]) for r in runs if "best" in r]
+    # experiment.keep_best: the best-evaluated policy, scored on the final episodes; none was
+    # selected where no training-time evaluation rose above 0% (best.pt is then the first one)
+    named += [
+        (f"{r['name']}_selected", r["best"])
+        for r in runs
+        if "best" in r and r["best"]["selection_success_rate"] > 0
+    ]
     by_name: dict[str, list[dict]] = defaultdict(list)
     for name, final in named:
         by_name[name].append(final)
@@ -452,6 +458,10 @@ def row_x10(runs: list[dict]) -> str:
 def row_generic(exp: str, fig: str, what: str, runs: list[dict]) -> tuple[str, str]:
     stats = summarise(runs)
     ours = "<br>".join(f"**{name}**: {_cell(s)}" for name, s in stats.items())
+    by_name = _by_name(runs)
+    if len(by_name.get("maddpg", [])) > 1 and len(by_name.get("maddpg_blocked", [])) > 1:
+        t = welch_t_test(np.array(by_name["maddpg"]), np.array(by_name["maddpg_blocked"]))
+        ours += f"<br>maddpg vs maddpg_blocked: Welch over seeds t = {t['t']:.2f}, p = {t['p']:.2g}"
     if not any(r["curve"] for r in runs):
         return ours, ""
     title = f"{exp} ({fig}): {what}"
