@@ -100,9 +100,12 @@ EXPERIMENTS = {
         "beyond",
         "collision with N = 3, 4, 6 ships",
         "— (goal: 4 ships ≥ 90%)",
-        "python experiments/seeds.py X11 --scenario collision --tag n4 --set scenario.n_ships=4 "
-        "--seeds 0 (and n3; n4_1500k_best adds experiment.frames=1500000 "
-        "experiment.keep_best=true); N = 2 is X6",
+        "python experiments/seeds.py X11 --scenario collision --tag n3 --set scenario.n_ships=3 "
+        "--seeds 0-4; ... --tag n4_1500k_best --set scenario.n_ships=4 experiment.frames=1500000 "
+        "experiment.keep_best=true --seeds 0-4 (n4: 600k frames, seed 0); ... --tag "
+        "n6_1500k_best --set scenario.n_ships=6 experiment.frames=1500000 "
+        "experiment.keep_best=true --seeds 0, continued to 3M frames as n6_3000k_best "
+        "(its run directory started from a copy of n6_1500k_best's checkpoint); N = 2 is X6",
     ),
     "X12": (
         "beyond",
@@ -165,8 +168,15 @@ NOTES = {
     "X10": "As in the paper the norm is smallest near the meeting point and the slope on the "
     "distance to P is positive (weak: r = 0.09); unlike the paper the messages do not saturate "
     "after the meeting.",
-    "X11": "Beyond the paper (one seed per N): three ships reach 97.4% with 1.0% collisions at "
-    "600k frames; four need more frames and the best-evaluated policy (see Goals).",
+    "X11": "Beyond the paper. Three ships reach 97.5% with 2.1% collisions at 600k frames (5 "
+    "seeds, 90.5–100%); four need 1.5M frames and the best-evaluated policy (94.3%, 5 seeds; "
+    "see Goals). Six ships, all converging on P from bearings about 60° apart, learned nothing "
+    "in 1.5M frames (every training-time evaluation 0%, final 0% with 90.5% collisions); "
+    "continued to 3M frames (one seed) the evaluations first leave 0% at 1.6M frames and peak "
+    "at 39% (2.63M), whose policy scores 39.3% with 29.5% collisions on the final episodes, "
+    "while the final 3M-frame policy scores 8.2% with 52.5% collisions. The frames needed grow "
+    "faster than N: the training-time evaluations first reach 50% at a median 205k (N = 2), "
+    "256k (N = 3) and 870k frames (N = 4), and not within 3M for N = 6.",
     "X12": "The speaker–listener protocol did not form within 300k frames (mean final distance "
     "0.26 against the MADDPG paper's 0.133); the defaults (σ = 0.5, navigation's learning rates) "
     "collapsed after 50k frames.",
@@ -381,7 +391,7 @@ def row_x11(runs: list[dict]) -> tuple[str, str]:
     # experiment.keep_best: the best-evaluated policy, scored on the final episodes; none was
     # selected where no training-time evaluation rose above 0% (best.pt is then the first one)
     named += [
-        (f"{r['name']}_selected", r["best"])
+        (f"{r['name']}_selected", dict(r["best"], frames=r["final"]["frames"]))
         for r in runs
         if "best" in r and r["best"]["selection_success_rate"] > 0
     ]
@@ -392,7 +402,7 @@ def row_x11(runs: list[dict]) -> tuple[str, str]:
     for name, finals in sorted(by_name.items(), key=lambda kv: (kv[0].split("_")[1], kv[0])):
         n = int(name.split("_n")[1].split("_")[0])
         frames = finals[0]["frames"]
-        how = "best-evaluated policy of " if name.endswith("_selected") else ""
+        how = "best-evaluated policies within " if name.endswith("_selected") else ""
         parts.append(
             f"N = {n} ({how}{frames / 1e3:.0f}k frames): success "
             f"{_pct(np.mean([f['success_rate'] for f in finals]))}, collisions "
@@ -515,13 +525,19 @@ GOAL_NOTES: dict[str, str] = {
     "goals then hold on that run, the collision goal does not. Nor is it the oscillation that "
     "hid the four-ship result: the best-evaluated policy of the same 1.2M-frame run (97.5% of "
     "its 200 selection episodes, at 870k frames) also scores 95.9% with 4.1% collisions on the "
-    "1000 final episodes (`maddpg_awgn_1200k_best`).",
-    "Four ships.": "Met by the best-evaluated policy, not by the final one: the 1.5M-frame run "
-    "oscillates (training-time evaluations 76–99% over its last 400k frames) and ends on a 75.4% "
-    "policy; `experiment.keep_best` keeps the 1.38M-frame one, 99.5% [98.8, 99.8] on 1000 "
-    "held-out episodes. One seed; the 600k-frame run reached 55.2% (the learning curve was still "
-    "rising). With N > 2 the sampler spreads the ships in bearing around P, so there is no "
-    "overtaking end game.",
+    "1000 final episodes (`maddpg_awgn_1200k_best`). Moving the goals apart shows how much of "
+    "it is the end game: with the goals 50 m beyond P (`scenario.goal_distance=50`, overtaking "
+    "goals ≈ 19 m apart, 5 seeds, `maddpg_goal50` in `goals.json`) success rises to 96.9%, "
+    "overtaking to 94.8% (from 85.7%) and collisions fall to 2.8% (Welch over seeds against the "
+    "defaults p = 0.064); every encounter is ≥ 90% in every seed, but collisions stay above 1% "
+    "(best seed 1.3%), now split between crossing and overtaking.",
+    "Four ships.": "Met by the best-evaluated policies, not by the final ones: the 1.5M-frame "
+    "runs oscillate (seed 0's training-time evaluations swing between 76% and 99% over its last "
+    "400k frames) and end on policies of 71.6–94.3% (mean 82.8%, 5 seeds); "
+    "`experiment.keep_best` keeps each run's best-evaluated policy, 94.3% [90.5, 98.3] on the "
+    "1000 held-out final episodes (88.3–99.5%; 4 of 5 seeds ≥ 90%). The 600k-frame run reached "
+    "55.2% (its learning curve was still rising). With N > 2 the sampler spreads the ships in "
+    "bearing around P, so there is no overtaking end game.",
     "Travel.": "Both modes sail close to the least possible travel: the path of a successful "
     "ship is 1.085 (cooperative) and 1.095 (non-cooperative) times the straight line from its "
     "start to its goal (`experiments/x8_rudder.py`), so no policy could be 13% shorter than our "
@@ -551,7 +567,12 @@ def goal_rows() -> list[str]:
             np.mean(nav) >= 0.95,
         )
     runs = [("X6", r) for r in (_load("X6") or []) if r["name"] == "maddpg"]
-    runs += [("goals", r) for r in (_load("goals") or [])]
+    # the default geometry only: runs that move the goals (goal_distance) test what limits it
+    runs += [
+        ("goals", r)
+        for r in (_load("goals") or [])
+        if not any(o.startswith("scenario.goal_distance=") for o in r["overrides"])
+    ]
     if runs:
 
         def worst(f: dict) -> float:
@@ -563,14 +584,31 @@ def goal_rows() -> list[str]:
         defaults = [r["final"] for exp, r in runs if exp == "X6"]
         exp, best = max(runs, key=lambda er: er[1]["final"]["success_rate"])
         f = best["final"]
-        add(
-            "collision MADDPG success ≥ 95%, collisions ≤ 1%, ≥ 90% in every encounter",
+        measured = (
             f"defaults, mean of {len(defaults)} seeds: success "
             f"{_pct(np.mean([d['success_rate'] for d in defaults]))}, collisions "
             f"{_pct(np.mean([d['collision_rate'] for d in defaults]))}, worst encounter "
             f"{_pct(np.mean([worst(d) for d in defaults]))}; best run ({exp} {best['name']} seed "
             f"{best['seed']}): {_pct(f['success_rate'])}, collisions {_pct(f['collision_rate'])}, "
-            f"worst encounter {_pct(worst(f))}",
+            f"worst encounter {_pct(worst(f))}"
+        )
+        moved = [
+            r
+            for r in (_load("goals") or [])
+            if any(o.startswith("scenario.goal_distance=") for o in r["overrides"])
+        ]
+        if moved:
+            fs = [r["final"] for r in moved]
+            override = next(o for o in moved[0]["overrides"] if "goal_distance" in o)
+            measured += (
+                f"; another geometry, goals moved apart (`{override}`, {len(fs)} seeds): success "
+                f"{_pct(np.mean([x['success_rate'] for x in fs]))}, collisions "
+                f"{_pct(np.mean([x['collision_rate'] for x in fs]))}, worst encounter "
+                f"{_pct(np.mean([worst(x) for x in fs]))}"
+            )
+        add(
+            "collision MADDPG success ≥ 95%, collisions ≤ 1%, ≥ 90% in every encounter",
+            measured,
             all(met(d) for d in defaults),
         )
     coop = _finals("X6", "maddpg")
@@ -593,23 +631,27 @@ def goal_rows() -> list[str]:
         )
     four = [r for r in (_load("X11") or []) if r["name"].startswith("maddpg_n4")]
     if four:
-        best4 = max((r["final"] for r in four), key=lambda f: f["success_rate"])
+        longest = max(r["final"]["frames"] for r in four)
+        finals = [r["final"]["success_rate"] for r in four if r["final"]["frames"] == longest]
         measured = (
-            f"final policies: best {_pct(best4['success_rate'])} ({best4['frames'] / 1e3:.0f}k "
-            f"frames), collisions {_pct(best4['collision_rate'])}"
+            f"final policies ({longest / 1e3:.0f}k frames, {len(finals)} seeds): "
+            f"{_pct(np.mean(finals))} ({', '.join(_pct(v) for v in finals)})"
         )
-        selected = [r["best"] for r in four if "best" in r]
-        met = best4["success_rate"] >= 0.9
+        met = np.mean(finals) >= 0.9
+        selected = [r for r in four if "best" in r]
         if selected:
-            sel = max(selected, key=lambda f: f["success_rate"])
+            sel = np.array([r["best"]["success_rate"] for r in selected])
+            coll = np.mean([r["best"]["collision_rate"] for r in selected])
+            lo, hi = bootstrap_ci(sel) if len(sel) > 1 else selected[0]["best"]["success_ci95"]
+            chosen = ", ".join(f"{r['best']['frames'] / 1e3:.0f}k" for r in selected)
             measured += (
-                f"; best-evaluated policy (`experiment.keep_best`, chosen at "
-                f"{sel['frames'] / 1e3:.0f}k frames on the training-time evaluations) on the "
-                f"{sel['episodes']} final episodes: {_pct(sel['success_rate'])} "
-                f"[{_pct(sel['success_ci95'][0])}, {_pct(sel['success_ci95'][1])}], collisions "
-                f"{_pct(sel['collision_rate'])}"
+                f"; best-evaluated policies (`experiment.keep_best`, chosen on the "
+                f"training-time evaluations at {chosen} frames) on "
+                f"the {selected[0]['best']['episodes']} final episodes, {len(sel)} seeds: "
+                f"{_pct(sel.mean())} [{_pct(lo)}, {_pct(hi)}] "
+                f"({', '.join(_pct(v) for v in sel)}), collisions {_pct(coll)}"
             )
-            met = met or sel["success_rate"] >= 0.9
+            met = met or sel.mean() >= 0.9
         add("4 ships success ≥ 90%", measured + " (X11)", met)
     return lines + [""] + [f"- **{k}** {v}" for k, v in GOAL_NOTES.items()]
 
@@ -641,7 +683,8 @@ def main() -> int:
         *[f"- **{exp}.** `{command}`" for exp, (*_, command) in EXPERIMENTS.items()],
         "- **Goals.** `python experiments/seeds.py goals --scenario collision --channel perfect "
         "--seeds 0` and `... --channel awgn --tag 1200k --set experiment.frames=1200000` (and "
-        "`1200k_best` with `experiment.keep_best=true`); `python experiments/collision_failures.py"
+        "`1200k_best` with `experiment.keep_best=true`); `... --tag goal50 --set "
+        "scenario.goal_distance=50 --seeds 0-4`; `python experiments/collision_failures.py"
         " runs/X6/maddpg_s{0..4}`",
         "",
     ]
