@@ -177,9 +177,10 @@ NOTES = {
     "while the final 3M-frame policy scores 8.2% with 52.5% collisions. The frames needed grow "
     "faster than N: the training-time evaluations first reach 50% at a median 205k (N = 2), "
     "256k (N = 3) and 870k frames (N = 4), and not within 3M for N = 6.",
-    "X12": "The speaker–listener protocol did not form within 300k frames (mean final distance "
-    "0.26 against the MADDPG paper's 0.133); the defaults (σ = 0.5, navigation's learning rates) "
-    "collapsed after 50k frames.",
+    "X12": "The speaker–listener protocol did not form within 300k frames (5 seeds: 9.0%, mean "
+    "final distance 0.33 against the MADDPG paper's 0.133; training-time evaluations peaked at "
+    "18.5%). 300k frames are a fifth of openai/maddpg's default 60 000 episodes × 25 steps; the "
+    "defaults (σ = 0.5, navigation's learning rates) collapsed after 50k frames.",
 }
 PAPER_FINAL = {"X1": {"maddpg": 0.842, "maddpg_blocked": 0.05}, "X6": {"maddpg": 0.793}}
 
