@@ -547,6 +547,11 @@ GOAL_NOTES: dict[str, str] = {
 }
 
 
+def _moves_goals(run: dict) -> bool:
+    """A run trained on another geometry: goals moved by ``scenario.goal_distance``."""
+    return any(o.startswith("scenario.goal_distance=") for o in run["overrides"])
+
+
 def _finals(exp: str, name: str) -> list[dict]:
     return [r["final"] for r in (_load(exp) or []) if r["name"] == name]
 
@@ -569,11 +574,7 @@ def goal_rows() -> list[str]:
         )
     runs = [("X6", r) for r in (_load("X6") or []) if r["name"] == "maddpg"]
     # the default geometry only: runs that move the goals (goal_distance) test what limits it
-    runs += [
-        ("goals", r)
-        for r in (_load("goals") or [])
-        if not any(o.startswith("scenario.goal_distance=") for o in r["overrides"])
-    ]
+    runs += [("goals", r) for r in (_load("goals") or []) if not _moves_goals(r)]
     if runs:
 
         def worst(f: dict) -> float:
@@ -593,11 +594,7 @@ def goal_rows() -> list[str]:
             f"{best['seed']}): {_pct(f['success_rate'])}, collisions {_pct(f['collision_rate'])}, "
             f"worst encounter {_pct(worst(f))}"
         )
-        moved = [
-            r
-            for r in (_load("goals") or [])
-            if any(o.startswith("scenario.goal_distance=") for o in r["overrides"])
-        ]
+        moved = [r for r in (_load("goals") or []) if _moves_goals(r)]
         if moved:
             fs = [r["final"] for r in moved]
             override = next(o for o in moved[0]["overrides"] if "goal_distance" in o)
