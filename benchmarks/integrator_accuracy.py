@@ -16,19 +16,16 @@ control step, 40 steps; position error [m] against the same run at 0.05 s in flo
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-from pathlib import Path
 
 import torch
+from _harness import benchmark_parser, md_table, parse_checked, write_results
 
 from marine_rl.dynamics.maneuvers import REFERENCE_DT, turning_circle, zigzag
 from marine_rl.dynamics.mmg import MMG, initial_state, self_propulsion_revolutions
 from marine_rl.dynamics.params import ShipParams
-from marine_rl.envs.factory import load_conf
+from marine_rl.envs.factory import scenario_config
 
-RESULTS_DIR = Path(__file__).resolve().parent / "results"
 BOUND = 0.02  # relative error allowed on every quantity
 
 
@@ -73,15 +70,49 @@ def episode_error(params: ShipParams, control_dt: float, dt: float) -> dict[str,
     return {"mean_m": float(err.mean()), "max_m": float(err.max())}
 
 
+def _markdown(rows: list[dict]) -> str:
+    """One line per scenario: the relative error of each figure and the episode error."""
+    names = list(rows[0]["relative_error"])
+    columns = [
+        "scenario",
+        "ship",
+        "integrator",
+        *names,
+        "max",
+        "episode position error mean / worst [m]",
+    ]
+    cells = [
+        (
+            r["scenario"],
+            r["ship"],
+            r["integrator"],
+            *(f"{100 * e:+.2f}%" for e in r["relative_error"].values()),
+            f"{100 * r['max_abs_relative_error']:.2f}%",
+            f"{r['episode_position_error']['mean_m']:.3f} / "
+            f"{r['episode_position_error']['max_m']:.2f}",
+        )
+        for r in rows
+    ]
+    lines = [
+        "# Training integrator vs the fine reference",
+        "",
+        f"Relative error of each figure (bound {BOUND:.0%}); reference: RK4 dt {REFERENCE_DT} s "
+        "float64. `python benchmarks/integrator_accuracy.py`.",
+        "",
+        *md_table(columns, "l" * len(columns), cells),
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=RESULTS_DIR)
-    args = parser.parse_args(argv)
+    args, _ = parse_checked(
+        benchmark_parser("integrator_accuracy.py", __doc__.splitlines()[0]), argv
+    )
     rows = []
     for scenario in ("navigation", "collision"):
-        conf = load_conf("scenario", scenario)
-        params = ShipParams.load(conf["ship"])
-        h = substep(conf["control_dt"], conf["physics_dt"])
+        conf = scenario_config({"name": scenario})
+        params = ShipParams.load(conf.ship)
+        h = substep(conf.control_dt, conf.physics_dt)
         ref = quantities(params, REFERENCE_DT, torch.float64)
         got = quantities(params, h, torch.float32)
         errors = {k: got[k] / ref[k] - 1.0 for k in ref}
@@ -89,39 +120,19 @@ def main(argv: list[str] | None = None) -> int:
             {
                 "scenario": scenario,
                 "ship": params.name,
-                "integrator": f"RK4, {conf['control_dt'] / h:.0f} x {h:.3f} s, float32",
+                "integrator": f"RK4, {conf.control_dt / h:.0f} x {h:.3f} s, float32",
                 "reference": f"RK4, dt {REFERENCE_DT} s, float64",
                 "reference_values": ref,
                 "values": got,
                 "relative_error": errors,
                 "max_abs_relative_error": max(abs(e) for e in errors.values()),
-                "episode_position_error": episode_error(params, conf["control_dt"], h),
+                "episode_position_error": episode_error(params, conf.control_dt, h),
                 "within_bound": all(abs(e) <= BOUND for e in errors.values()),
             }
         )
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "integrator_accuracy.json").write_text(json.dumps(rows, indent=2) + "\n")
-    lines = [
-        "# Training integrator vs the fine reference",
-        "",
-        f"Relative error of each figure (bound {BOUND:.0%}); reference: RK4 dt {REFERENCE_DT} s "
-        "float64. `python benchmarks/integrator_accuracy.py`.",
-        "",
-        "| scenario | ship | integrator | "
-        + " | ".join(rows[0]["relative_error"])
-        + " | max | episode position error mean / worst [m] |",
-        "|" + "---|" * (5 + len(rows[0]["relative_error"])),
-    ]
-    for r in rows:
-        errs = " | ".join(f"{100 * e:+.2f}%" for e in r["relative_error"].values())
-        ep = r["episode_position_error"]
-        lines.append(
-            f"| {r['scenario']} | {r['ship']} | {r['integrator']} | {errs} "
-            f"| {100 * r['max_abs_relative_error']:.2f}% "
-            f"| {ep['mean_m']:.3f} / {ep['max_m']:.2f} |"
-        )
-    (args.out / "integrator_accuracy.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    markdown = _markdown(rows)
+    write_results(args.out, "integrator_accuracy", rows, markdown)
+    print(markdown, end="")
     return 0 if all(r["within_bound"] for r in rows) else 1
 
 

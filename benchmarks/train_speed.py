@@ -14,7 +14,6 @@ existing results file.
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import tempfile
@@ -23,13 +22,19 @@ from pathlib import Path
 
 import torch
 import yaml
+from _harness import (
+    add_run_args,
+    benchmark_parser,
+    cpu_model,
+    md_table,
+    name_list,
+    parse_checked,
+    write_results,
+)
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from marine_rl.algos.maddpg import MADDPGConfig
-from marine_rl.envs.factory import load_conf
-from marine_rl.train import train
+from marine_rl.experiment import train
 
-RESULTS_DIR = Path(__file__).resolve().parent / "results"
 #: thresholds on evaluation success, and the paper's training budget in episodes
 CASES = {
     "navigation": {"thresholds": (0.84, 0.95), "paper_episodes": 2500},
@@ -43,8 +48,8 @@ def run_case(
     raw = {
         "seed": seed,
         "device": device,
-        "scenario": load_conf("scenario", scenario),
-        "algo": load_conf("algo", "maddpg"),
+        "scenario": {"name": scenario},
+        "algo": {"name": "maddpg"},
         "channel": None,
         "experiment": {
             "frames": frames,
@@ -64,7 +69,7 @@ def run_case(
     max_steps = run_cfg["scenario"]["max_steps"]
     num_envs = run_cfg["experiment"]["num_envs"]
     frames = final["frames"]
-    per_batch = MADDPGConfig(**run_cfg["algo"]).resolved(scenario).updates_per_batch
+    per_batch = run_cfg["algo"]["updates_per_batch"]  # resolved: the scenario's default
     updates = frames // (num_envs * max_steps) * per_batch
     result = {
         "scenario": scenario,
@@ -92,47 +97,66 @@ def run_case(
 
 
 def _markdown(rows: list[dict]) -> str:
+    """One line per scenario and threshold: time, frames and episodes to it, rates, final eval."""
+    columns = (
+        "scenario",
+        "device",
+        "threshold",
+        "wall [min]",
+        "frames",
+        "episodes (paper budget)",
+        "frames/s",
+        "updates/s",
+        "final success (1000 ep.)",
+    )
+    cells = []
+    for r in rows:
+        final = r["final_eval"]
+        for level, hit in r["thresholds"].items():
+            wall, frames, episodes = (
+                (f"{hit['wall_s'] / 60:.1f}", hit["frames"], hit["episodes"])
+                if hit
+                else (f"not reached in {r['wall_s'] / 60:.1f}", f"> {r['frames']}", "—")
+            )
+            cells.append(
+                (
+                    r["scenario"],
+                    r["device"],
+                    f"{float(level):.0%}",
+                    wall,
+                    frames,
+                    f"{episodes} ({r['paper_budget_episodes']})",
+                    f"{r['frames_per_s']:.0f}",
+                    f"{r['updates_per_s']:.1f}",
+                    f"{final['success_rate']:.1%} "
+                    f"[{final['success_ci95'][0]:.1%}, {final['success_ci95'][1]:.1%}]",
+                )
+            )
     lines = [
         "# Training speed: MADDPG to evaluation-success thresholds",
         "",
         "`python benchmarks/train_speed.py`; wall clock from the start of training, evaluations "
         "(200 episodes each) included. Episodes = frames / max_steps.",
         "",
-        "| scenario | device | threshold | wall [min] | frames | episodes (paper budget) "
-        "| frames/s | updates/s | final success (1000 ep.) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        *md_table(columns, "l" * len(columns), cells),
     ]
-    for r in rows:
-        final = r["final_eval"]
-        for level, hit in r["thresholds"].items():
-            reached = (
-                f"{hit['wall_s'] / 60:.1f} | {hit['frames']} | {hit['episodes']}"
-                if hit
-                else f"not reached in {r['wall_s'] / 60:.1f} | > {r['frames']} | —"
-            )
-            lines.append(
-                f"| {r['scenario']} | {r['device']} | {float(level):.0%} | {reached} "
-                f"({r['paper_budget_episodes']}) | {r['frames_per_s']:.0f} "
-                f"| {r['updates_per_s']:.1f} | {final['success_rate']:.1%} "
-                f"[{final['success_ci95'][0]:.1%}, {final['success_ci95'][1]:.1%}] |"
-            )
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", default="navigation,collision")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--device", default="cpu")
+    parser = benchmark_parser("train_speed.py", __doc__.splitlines()[0])
+    parser.add_argument(
+        "--cases",
+        type=name_list(CASES),
+        default=",".join(CASES),
+        help=f"comma-separated scenarios (default {','.join(CASES)})",
+    )
+    add_run_args(parser)
     parser.add_argument("--eval-interval", type=int, default=25_600)
     parser.add_argument("--frames", type=int, default=None, help="default: the scenario's")
-    parser.add_argument("--out", type=Path, default=RESULTS_DIR)
-    args = parser.parse_args(argv)
+    args, _ = parse_checked(parser, argv)  # all checked before anything trains
     rows = []
-    for scenario in args.cases.split(","):  # all checked before anything trains
-        if scenario not in CASES:
-            parser.error(f"--cases: {scenario!r} is unknown: choose from {', '.join(CASES)}")
-    for scenario in args.cases.split(","):
+    for scenario in args.cases:
         with tempfile.TemporaryDirectory() as tmp:
             rows.append(
                 run_case(
@@ -143,18 +167,17 @@ def main(argv: list[str] | None = None) -> int:
     meta = {
         "machine": platform.platform(),
         "processor": platform.processor(),
+        "cpu_model": cpu_model(),
         "torch": torch.__version__,
-        "threads": 1,
+        "threads": torch.get_num_threads(),  # as train() set them (experiment.threads)
     }
-    args.out.mkdir(parents=True, exist_ok=True)
-    suffix = "" if args.device == "cpu" else f"_{args.device}"
-    path = args.out / f"train_speed{suffix}.json"
+    name = "train_speed" if args.device == "cpu" else f"train_speed_{args.device}"
+    path = args.out / f"{name}.json"
     if path.is_file():  # keep the other scenarios' rows of an earlier run
         earlier = json.loads(path.read_text())["runs"]
-        rows = [r for r in earlier if r["scenario"] not in args.cases.split(",")] + rows
+        rows = [r for r in earlier if r["scenario"] not in args.cases] + rows
         rows.sort(key=lambda r: list(CASES).index(r["scenario"]))
-    path.write_text(json.dumps({"meta": meta, "runs": rows}, indent=2) + "\n")
-    (args.out / f"train_speed{suffix}.md").write_text(_markdown(rows))
+    write_results(args.out, name, {"meta": meta, "runs": rows}, _markdown(rows))
     print(_markdown(rows))
     return 0
 

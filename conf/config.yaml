@@ -1,21 +1,17 @@
 # python -m marine_rl.train +scenario=<navigation|collision|mpe_speaker_listener> +algo=<maddpg|iddpg|mappo|ippo|pid>
 #                           [+channel=<perfect|blocked|bsc|awgn>] [+experiment=<preset>] [key=value ...]
-# Schemas: marine_rl/config.py (run), marine_rl/algos/*.py (algo), marine_rl/envs/*.py (scenario),
-# marine_rl/comm/channels.py (channel).
-seed: 0
-device: cpu
-experiment:
-  frames: null            # total env steps; null = scenario default (marine_rl.config.EXPERIMENT_DEFAULTS)
-  num_envs: null          # envs collected in parallel; null = scenario default
-  eval_interval: 50000    # frames between evaluations
-  eval_episodes: 200      # episodes per training-time evaluation
-  final_eval_episodes: 1000
-  eval_seed: 10000        # evaluation seeds are eval_seed + seed (held out from training seeds)
-  checkpoint_interval: 50000
-  threads: 1              # torch threads; 1 is fastest for these small networks on CPU
-  progress: true
-  keep_best: false        # also save best.pt (best training-time evaluation) and score it: eval_best.json
-  output_dir: null        # null = Hydra's run dir
+# Every field, its default and its allowed range lives in one schema (marine_rl/config/):
+# run.py (seed, device, experiment.*), scenario.py, algo.py, channel.py. `--cfg job` prints the
+# values a run uses, with the scenario's channel and algorithm defaults filled in.
+defaults:
+  - config_schema
+  - _self_
+
 hydra:
   job:
     chdir: false
+  run:
+    dir: outputs/${scenario.name}_${algo.name}_seed${seed}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${scenario.name}_${algo.name}_seed${seed}_${hydra.job.num}

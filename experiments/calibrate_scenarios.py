@@ -34,8 +34,8 @@ from torchrl.envs import InitTracker, TransformedEnv
 
 from marine_rl.algos.pid import PIDPolicy
 from marine_rl.envs.collision import ShipCollisionEnv
-from marine_rl.envs.colregs import Encounter
 from marine_rl.envs.navigation import ShipNavigationEnv
+from marine_rl.maritime.colregs import Encounter
 
 Z95 = 1.959963984540054
 TYPES = (Encounter.HEAD_ON, Encounter.CROSSING, Encounter.OVERTAKING)

@@ -25,9 +25,9 @@ import numpy as np
 import torch
 
 from marine_rl.analysis.plots import save_figure
-from marine_rl.checkpoint import load_checkpoint
-from marine_rl.envs.factory import load_conf
-from marine_rl.evaluate import evaluate_checkpoint
+from marine_rl.experiment import evaluate_checkpoint
+from marine_rl.experiment.checkpoint import load_checkpoint
+from marine_rl.resources import load_conf
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from marine_rl.envs.colregs import Encounter
-from marine_rl.evaluate import evaluate_checkpoint
+from marine_rl.experiment import evaluate_checkpoint
+from marine_rl.maritime.colregs import Encounter
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"

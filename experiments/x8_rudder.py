@@ -26,7 +26,7 @@ import torch
 
 from marine_rl.analysis.plots import save_figure
 from marine_rl.analysis.stats import welch_t_test
-from marine_rl.evaluate import evaluate_checkpoint
+from marine_rl.experiment import evaluate_checkpoint
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"

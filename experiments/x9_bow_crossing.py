@@ -25,8 +25,8 @@ import numpy as np
 import torch
 
 from marine_rl.analysis.stats import logistic_threshold
-from marine_rl.envs.colregs import Encounter
-from marine_rl.evaluate import evaluate_checkpoint
+from marine_rl.experiment import evaluate_checkpoint
+from marine_rl.maritime.colregs import Encounter
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"

@@ -1,4 +1,4 @@
-"""Export a trained run as a small pretrained policy directory (issue 7).
+"""Export a trained run as a small pretrained policy directory (also ``marine-rl-export``).
 
     python -m marine_rl.export <run dir> <out dir>       # e.g. models/collision_maddpg
     python -m marine_rl.export <run dir>/best.pt <out dir>   # the best-evaluated policy
@@ -16,7 +16,12 @@ import shutil
 import sys
 from pathlib import Path
 
-from marine_rl.checkpoint import BEST_NAME, CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from marine_rl.experiment.checkpoint import (
+    BEST_NAME,
+    CHECKPOINT_NAME,
+    load_checkpoint,
+    save_checkpoint,
+)
 from marine_rl.errors import ConfigError
 
 

@@ -12,9 +12,9 @@ import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from marine_rl.checkpoint import load_checkpoint
-from marine_rl.envs.factory import load_conf
-from marine_rl.train import train
+from marine_rl.experiment.checkpoint import load_checkpoint
+from marine_rl.resources import load_conf
+from marine_rl.experiment import train
 
 SMOKE = {
     "frames": 800,

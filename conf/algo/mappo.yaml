@@ -1,19 +1,5 @@
-# MAPPO (SPEC L2): per-group TanhNormal actors, critics V_g(global state), MultiAgentGAE,
-# clipped PPO objective (torchrl MAPPOLoss). Schema: marine_rl.algos.mappo.MAPPOConfig.
-name: mappo
-actor_hidden: [64, 64]
-critic_hidden: [128, 128]
-lr: 0.005
-clip_epsilon: 0.2
-entropy_coeff: 0.001
-critic_coeff: 1.0
-loss_critic_type: l2
-gamma: 0.95
-lmbda: 0.95
-epochs: 10
-minibatch_size: 400
-max_grad_norm: 1.0
-normalize_advantage: true
-value_norm: true
-init_scale: 1.0
-share_params: true
+# MAPPO: per-group TanhNormal actors, critics on the global state, multi-agent GAE, clipped PPO
+# objective (TorchRL MAPPOLoss). Fields and defaults: marine_rl.config.algo.MAPPOConfig.
+defaults:
+  - mappo_schema
+  - _self_

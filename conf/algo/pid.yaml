@@ -1,5 +1,5 @@
-# PID baseline (SPEC L3): rudder = kp*e + ki*int(e) - kd*r, propeller at maximum. Gains in rad units.
-name: pid
-kp: 2.0
-ki: 0.0
-kd: 8.0
+# PID baseline: rudder = kp*e + ki*int(e) - kd*r, propeller at maximum; gains in rad units.
+# Fields and defaults: marine_rl.config.algo.PIDConfig.
+defaults:
+  - pid_schema
+  - _self_

@@ -1,3 +1,6 @@
+defaults:
+  - channel_schema
+  - _self_
 # Binary symmetric channel: each message bit flips with probability p_e (SPEC C2).
 name: bsc
 p_e: 0.1

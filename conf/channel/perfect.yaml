@@ -1,1 +1,4 @@
+defaults:
+  - channel_schema
+  - _self_
 name: perfect

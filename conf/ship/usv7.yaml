@@ -74,3 +74,4 @@ delta_max_deg: 35.0       # rudder limit [deg]
 rudder_rate_deg_s: 15.68  # rudder rate limit [deg/s] (SIMMAN: 2.32 deg/s full scale × √45.714)
 n_max_rpm: 320.0          # propeller revolution limit [rpm] (self-propulsion at 1.179 m/s ≈ 245 rpm)
 T_n_s: 1.0                # first-order propeller lag [s]; 0 = instantaneous
+cruise_speed: 1.179      # service speed [m/s]: self-propulsion point of the 7 m model (Fn 0.142); scales observations

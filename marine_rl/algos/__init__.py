@@ -1,23 +1,9 @@
-"""Algorithms: MADDPG, IDDPG, MAPPO, IPPO and the PID baseline, by config name."""
+"""Algorithms: MADDPG / IDDPG, MAPPO / IPPO and the PID baseline behind one protocol."""
 
-from marine_rl.algos.maddpg import MADDPG, MADDPGConfig
-from marine_rl.algos.mappo import MAPPO, MAPPOConfig
-from marine_rl.algos.pid import PIDAlgorithm, PIDConfig
+from marine_rl.algos.base import Algorithm, make_algo
+from marine_rl.algos.losses import MADDPGLoss
+from marine_rl.algos.maddpg import MADDPG
+from marine_rl.algos.mappo import MAPPO
+from marine_rl.algos.pid import PIDAlgorithm, PIDPolicy
 
-#: name -> (config schema, algorithm class); ``conf/algo/<name>.yaml`` holds the defaults.
-ALGOS: dict[str, tuple[type, type]] = {
-    "maddpg": (MADDPGConfig, MADDPG),
-    "iddpg": (MADDPGConfig, MADDPG),
-    "mappo": (MAPPOConfig, MAPPO),
-    "ippo": (MAPPOConfig, MAPPO),
-    "pid": (PIDConfig, PIDAlgorithm),
-}
-
-
-def make_algo(cfg: dict, env, scenario: str, total_frames: int, device: str = "cpu"):
-    """Build the algorithm named by ``cfg["name"]`` for ``env``."""
-    schema, cls = ALGOS[cfg["name"]]
-    return cls(schema(**cfg), env, scenario, total_frames, device)
-
-
-__all__ = ["ALGOS", "make_algo"]
+__all__ = ["MADDPG", "MAPPO", "Algorithm", "MADDPGLoss", "PIDAlgorithm", "PIDPolicy", "make_algo"]

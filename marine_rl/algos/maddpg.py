@@ -1,234 +1,24 @@
-"""MADDPG and IDDPG losses over several agent groups (SPEC L1, L2; paper Algorithm 1).
+"""MADDPG and IDDPG on a multi-group env (paper Algorithm 1), from TorchRL pieces.
 
-TorchRL's ``DDPGLoss`` is per group: at s′ it recomputes only its own group's action, so a critic
-that also reads the other groups' actions (the speaker's message, in navigation) cannot be
-bootstrapped. :class:`MADDPGLoss` is the small TorchRL ``LossModule`` that closes that gap:
-
-- target: y_g = r_g + γ (1 − terminated) Q′_g(o′, μ′_1(o′_1), …, μ′_G(o′_G)) — every group's
-  *target* actor acts at s′;
-- critic loss: (Q_g(o, a) − y_g)², with all actions from the batch;
-- actor loss: −Q_g(o, a_{−g}, μ_g(o_g)): the other groups' actions come from the batch.
-
-With independent critics (``make_critic(..., centralised=False)``) the same loss is IDDPG.
-Parameters are functional (``convert_to_functional``) with target copies named
-``target_actor_<g>_params`` / ``target_critic_<g>_params``, so ``torchrl.objectives.SoftUpdate``
-updates them.
+Per group a deterministic actor (:func:`~marine_rl.algos.networks.make_actor`), a critic that is
+centralised (MADDPG: every group's observations and actions) or independent (IDDPG), Ornstein–
+Uhlenbeck exploration per group, :class:`~marine_rl.algos.losses.MADDPGLoss`, soft target updates
+(``SoftUpdate``) and a uniform replay buffer (``TensorDictReplayBuffer`` over
+``LazyTensorStorage``).
 """
 
 from __future__ import annotations
 
-import warnings
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, replace
-
 import torch
-from tensordict import TensorDict, TensorDictBase
-from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, RandomSampler, TensorDictReplayBuffer
-from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import OrnsteinUhlenbeckProcessModule
-from torchrl.objectives import LossModule, SoftUpdate
+from torchrl.objectives import SoftUpdate
 
-from marine_rl.algos.networks import make_actor, make_critic
-from marine_rl.errors import ConfigError, check_bools, check_range
-
-
-class MADDPGLoss(LossModule):
-    """Deterministic policy-gradient losses for every group; outputs ``loss_actor_<g>``,
-    ``loss_value_<g>`` and diagnostics ``q_<g>``, ``target_<g>``."""
-
-    def __init__(
-        self,
-        actors: Mapping[str, TensorDictModuleBase],
-        critics: Mapping[str, TensorDictModuleBase],
-        gamma: float = 0.95,
-        action_penalty: float = 0.0,
-        logit_penalty: float = 0.0,
-    ):
-        super().__init__()
-        self.groups = list(actors)
-        self.gamma = float(gamma)
-        self.action_penalty = float(action_penalty)
-        self.logit_penalty = float(logit_penalty)
-        with warnings.catch_warnings():  # per-group names cannot be class annotations
-            warnings.filterwarnings("ignore", message="The name .* wasn't part of the annotations")
-            for g in self.groups:
-                self.convert_to_functional(actors[g], f"actor_{g}", create_target_params=True)
-                self.convert_to_functional(critics[g], f"critic_{g}", create_target_params=True)
-
-    def _module(self, kind: str, group: str) -> TensorDictModuleBase:
-        return getattr(self, f"{kind}_{group}")
-
-    def _params(self, kind: str, group: str, target: bool = False) -> TensorDict:
-        return getattr(self, f"{'target_' if target else ''}{kind}_{group}_params")
-
-    def _act(self, td: TensorDictBase, group: str, target: bool) -> TensorDictBase:
-        with self._params("actor", group, target).to_module(self._module("actor", group)):
-            return self._module("actor", group)(td)
-
-    def _q(self, td: TensorDictBase, group: str, params: TensorDict) -> torch.Tensor:
-        with params.to_module(self._module("critic", group)):
-            return self._module("critic", group)(td).get((group, "state_action_value"))
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDict:
-        out: dict[str, torch.Tensor] = {}
-        with torch.no_grad():
-            nxt = tensordict.get("next").copy()
-            for h in self.groups:
-                nxt = self._act(nxt, h, target=True)
-            not_term = 1.0 - nxt.get("terminated").to(torch.get_default_dtype())
-        for g in self.groups:
-            reward = tensordict.get(("next", g, "reward"))
-            with torch.no_grad():
-                q_next = self._q(nxt, g, self._params("critic", g, target=True))
-                y = reward + self.gamma * not_term.unsqueeze(-1) * q_next
-            q = self._q(tensordict.copy(), g, self._params("critic", g))
-            out[f"loss_value_{g}"] = (q - y).pow(2).mean()
-            out[f"q_{g}"] = q.detach().mean()
-            out[f"target_{g}"] = y.mean()
-
-            # TorchRL runs a loss's forward under ExplorationType.DETERMINISTIC; the actor update
-            # needs the stochastic (Gumbel-softmax) path, or a binary message head's argmax cuts
-            # the gradient to its bits (SPEC C3)
-            with set_exploration_type(ExplorationType.RANDOM):
-                acted = self._act(tensordict.copy(), g, target=False)
-            q_pi = self._q(acted, g, self._params("critic", g).detach())
-            loss = -q_pi.mean()
-            if self.action_penalty:
-                loss = loss + self.action_penalty * acted.get((g, "action")).pow(2).mean()
-            if self.logit_penalty:  # pre-squash, as Lowe et al.: keeps tanh out of saturation
-                loss = loss + self.logit_penalty * acted.get((g, "action_logits")).pow(2).mean()
-            out[f"loss_actor_{g}"] = loss
-        return TensorDict(out, batch_size=[])
-
-
-@dataclass
-class MADDPGConfig:
-    """Hyperparameters of MADDPG / IDDPG (``conf/algo/maddpg.yaml``, ``iddpg.yaml``).
-
-    ``null`` (None) fields take the scenario's default from :data:`SCENARIO_DEFAULTS` (the
-    paper's Table 1 where it gives a value).
-    """
-
-    name: str = "maddpg"
-    actor_hidden: list[int] | None = None
-    critic_hidden: list[int] | None = None
-    lr_actor: float | None = None
-    lr_critic: float | None = None
-    batch_size: int | None = None
-    gamma: float = 0.95
-    tau: float = 0.01
-    buffer_size: int = 1_000_000
-    updates_per_batch: int | None = None  # gradient steps per collected batch
-    warmup_frames: int = 0  # frames collected before the first update
-    share_params: bool = True  # one actor (and critic) network per group, shared by its agents
-    ou_sigma: float | None = None  # OU noise scale (stationary std σ/√(2θ))
-    ou_theta: float = 0.15
-    noise_init: float = 1.0  # OU noise scale, annealed linearly ...
-    noise_end: float = 0.1
-    noise_anneal_frames: int | None = None  # ... over this many frames (None: 60% of the run)
-    grad_clip: float = 1.0
-    action_penalty: float = 1e-3  # on the actions in [-1, 1]
-    logit_penalty: float | None = None  # on the pre-squash outputs (None: scenario default)
-    # binary messages (bsc channel, SPEC C3): bits collected as Gumbel samples ("gumbel") or as
-    # the argmax with the OU noise flipping them ("ou"); the actor update is straight-through
-    # (hard forward, relaxed gradient) or passes the relaxed value ("relaxed")
-    bit_exploration: str = "ou"
-    bit_gradient: str = "straight_through"
-    gumbel_tau: float = 1.0
-
-    def validate(self) -> MADDPGConfig:
-        """Raise :class:`ConfigError` naming the first bad field."""
-        check_bools("algo.", self)
-        if self.name not in ("maddpg", "iddpg"):
-            raise ConfigError(f"algo.name={self.name!r}: choose maddpg or iddpg")
-        for field_name in ("lr_actor", "lr_critic"):
-            value = getattr(self, field_name)
-            if value is not None:
-                check_range(f"algo.{field_name}", value, 0.0, 1.0, low_inclusive=False)
-        if self.batch_size is not None:
-            check_range("algo.batch_size", self.batch_size, 1, None)
-        if self.updates_per_batch is not None:
-            check_range("algo.updates_per_batch", self.updates_per_batch, 1, None)
-        check_range("algo.gamma", self.gamma, 0.0, 1.0)
-        check_range("algo.tau", self.tau, 0.0, 1.0, low_inclusive=False)
-        check_range("algo.buffer_size", self.buffer_size, 1, None)
-        check_range("algo.warmup_frames", self.warmup_frames, 0, None)
-        if self.ou_sigma is not None:
-            check_range("algo.ou_sigma", self.ou_sigma, 0.0, None)
-        check_range("algo.ou_theta", self.ou_theta, 0.0, None)
-        check_range("algo.noise_init", self.noise_init, 0.0, None)
-        check_range("algo.noise_end", self.noise_end, 0.0, None)
-        check_range("algo.grad_clip", self.grad_clip, 0.0, None, low_inclusive=False)
-        check_range("algo.action_penalty", self.action_penalty, 0.0, None)
-        if self.logit_penalty is not None:
-            check_range("algo.logit_penalty", self.logit_penalty, 0.0, None)
-        if self.bit_exploration not in ("gumbel", "ou"):
-            raise ConfigError(f"algo.bit_exploration={self.bit_exploration!r}: gumbel or ou")
-        if self.bit_gradient not in ("straight_through", "relaxed"):
-            raise ConfigError(
-                f"algo.bit_gradient={self.bit_gradient!r}: straight_through or relaxed"
-            )
-        check_range("algo.gumbel_tau", self.gumbel_tau, 0.0, None, low_inclusive=False)
-        for field_name in ("actor_hidden", "critic_hidden"):
-            value = getattr(self, field_name)
-            if value is not None and (not value or any(int(w) < 1 for w in value)):
-                raise ConfigError(f"algo.{field_name}={value!r}: a non-empty list of widths >= 1")
-        return self
-
-    def resolved(self, scenario: str) -> MADDPGConfig:
-        """A copy with the ``None`` fields filled from the scenario's defaults."""
-        defaults = SCENARIO_DEFAULTS.get(scenario, SCENARIO_DEFAULTS["navigation"])
-        values = {
-            k: (defaults[k] if v is None and k in defaults else v) for k, v in asdict(self).items()
-        }
-        return replace(self, **values)
-
-
-#: Paper Table 1 network sizes, learning rates and batch sizes per scenario. Updates per batch,
-#: the OU scale and the logit penalty (the paper gives none of them) are ours, measured on
-#: navigation (docs/training.md): 64 updates per batch beat 32; σ = 0.5 reached 99.8% evaluation
-#: success at 120k frames where σ = 0.3 gave 37% and σ = 0.15 gave 6% (seed 0); without a logit
-#: penalty seeds 1 and 2 saturated every action at ±1 (a frozen policy, 47% and 10%), with 1e-3
-#: they reached 94.5% and 89% at 150k frames. Collision learns well without it (σ = 0.3).
-SCENARIO_DEFAULTS: dict[str, dict] = {
-    "navigation": {
-        "actor_hidden": [64, 64, 64],
-        "critic_hidden": [64, 64],
-        "lr_actor": 2e-3,
-        "lr_critic": 1e-2,
-        "batch_size": 1024,
-        "updates_per_batch": 64,
-        "ou_sigma": 0.5,
-        "logit_penalty": 1e-3,
-    },
-    "collision": {
-        "actor_hidden": [256, 256],
-        "critic_hidden": [128, 128],
-        "lr_actor": 5e-4,
-        "lr_critic": 1e-3,
-        "batch_size": 512,
-        "updates_per_batch": 64,
-        "ou_sigma": 0.3,
-        "logit_penalty": 0.0,
-    },
-}
-
-
-def group_dims(env) -> dict[str, dict[str, int]]:
-    """Per group: agents, observation, received-message and action sizes, read from the specs."""
-    obs_spec, act_spec = env.observation_spec, env.full_action_spec
-    keys = obs_spec.keys(True, True)
-    dims = {}
-    for g in act_spec.keys():
-        action = act_spec[g, "action"]
-        dims[g] = {
-            "n": action.shape[-2],
-            "obs": obs_spec[g, "observation"].shape[-1],
-            "message": obs_spec[g, "message_in"].shape[-1] if (g, "message_in") in keys else 0,
-            "action": action.shape[-1],
-        }
-    return dims
+from marine_rl.algos.losses import MADDPGLoss
+from marine_rl.algos.networks import group_dims, make_actor, make_critic
+from marine_rl.config.algo import MADDPGConfig
 
 
 class MADDPG:
@@ -238,11 +28,10 @@ class MADDPG:
     ``update(batch)`` stores a collected batch and runs the gradient steps.
     """
 
-    on_policy = False
     trainable = True
 
-    def __init__(self, cfg: MADDPGConfig, env, scenario: str, total_frames: int, device="cpu"):
-        self.cfg = cfg = cfg.validate().resolved(scenario)
+    def __init__(self, cfg: MADDPGConfig, env, total_frames: int, device: str = "cpu"):
+        self.cfg = cfg  # resolved: no None left where the scenario has a default
         self.groups = group_dims(env)
         binary = getattr(env.base_env, "binary_messages", False)
         actors = {}

@@ -1,4 +1,4 @@
-"""MAPPO and IPPO over several agent groups (SPEC L2), from TorchRL's multi-agent PPO losses.
+"""MAPPO and IPPO over several agent groups, from TorchRL's multi-agent PPO losses.
 
 Per group g:
 
@@ -31,7 +31,6 @@ defaults: 0.31.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import torch
 from tensordict import TensorDictBase
@@ -46,59 +45,12 @@ from torchrl.modules import (
 )
 from torchrl.objectives import IPPOLoss, MAPPOLoss, ValueEstimators
 
-from marine_rl.algos.maddpg import group_dims
+from marine_rl.algos.networks import group_dims
 from marine_rl.algos.networks import _Concat, mlp
-from marine_rl.errors import ConfigError, check_bools, check_range
+from marine_rl.config.algo import MAPPOConfig
+from marine_rl.errors import ConfigError
 
 LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
-
-
-@dataclass
-class MAPPOConfig:
-    """Hyperparameters of MAPPO / IPPO (``conf/algo/mappo.yaml``, ``ippo.yaml``)."""
-
-    name: str = "mappo"
-    actor_hidden: list[int] = field(default_factory=lambda: [64, 64])
-    critic_hidden: list[int] = field(default_factory=lambda: [128, 128])
-    lr: float = 5e-3
-    clip_epsilon: float = 0.2
-    entropy_coeff: float = 1e-3
-    critic_coeff: float = 1.0
-    loss_critic_type: str = "l2"
-    gamma: float = 0.95  # paper
-    lmbda: float = 0.95  # GAE λ
-    epochs: int = 10  # passes over each collected batch
-    minibatch_size: int = 400
-    max_grad_norm: float = 1.0
-    normalize_advantage: bool = True
-    value_norm: bool = True  # PopArt-normalised critic loss (MAPPO paper, Table 13)
-    init_scale: float = 1.0  # initial std of the pre-tanh Gaussian
-    share_params: bool = True  # one actor / IPPO critic per group, shared by its agents
-
-    def validate(self) -> MAPPOConfig:
-        """Raise :class:`ConfigError` naming the first bad field."""
-        check_bools("algo.", self)
-        if self.name not in ("mappo", "ippo"):
-            raise ConfigError(f"algo.name={self.name!r}: choose mappo or ippo")
-        check_range("algo.lr", self.lr, 0.0, 1.0, low_inclusive=False)
-        check_range("algo.clip_epsilon", self.clip_epsilon, 0.0, 1.0, low_inclusive=False)
-        check_range("algo.entropy_coeff", self.entropy_coeff, 0.0, None)
-        check_range("algo.critic_coeff", self.critic_coeff, 0.0, None, low_inclusive=False)
-        if self.loss_critic_type not in ("l1", "l2", "smooth_l1"):
-            raise ConfigError(
-                f"algo.loss_critic_type={self.loss_critic_type!r}: choose l1, l2 or smooth_l1"
-            )
-        check_range("algo.gamma", self.gamma, 0.0, 1.0)
-        check_range("algo.lmbda", self.lmbda, 0.0, 1.0)
-        check_range("algo.epochs", self.epochs, 1, None)
-        check_range("algo.minibatch_size", self.minibatch_size, 2, None)
-        check_range("algo.max_grad_norm", self.max_grad_norm, 0.0, None, low_inclusive=False)
-        check_range("algo.init_scale", self.init_scale, 0.0, None, low_inclusive=False)
-        for field_name in ("actor_hidden", "critic_hidden"):
-            value = getattr(self, field_name)
-            if not value or any(int(w) < 1 for w in value):
-                raise ConfigError(f"algo.{field_name}={value!r}: a non-empty list of widths >= 1")
-        return self
 
 
 class CentralValue(nn.Module):
@@ -208,16 +160,16 @@ class MAPPO:
     (``ExplorationType.RANDOM``), evaluation takes tanh(loc) under ``DETERMINISTIC``.
     """
 
-    on_policy = True
     trainable = True
+    buffer = None  # on-policy: each batch is used once
 
-    def __init__(self, cfg: MAPPOConfig, env, scenario: str, total_frames: int, device="cpu"):
-        self.cfg = cfg = cfg.validate()
+    def __init__(self, cfg: MAPPOConfig, env, total_frames: int, device: str = "cpu"):
+        self.cfg = cfg
         self.device = device
         self.groups = group_dims(env)
         centralised = cfg.name == "mappo"
         if centralised and "state" not in env.observation_spec.keys():
-            raise ConfigError(f"algo.name=mappo: scenario {scenario!r} has no global 'state'")
+            raise ConfigError("algo.name=mappo: the scenario has no global 'state' for the critics")
         state_dim = env.observation_spec["state"].shape[-1] if centralised else 0
         loss_cls = MAPPOLoss if centralised else IPPOLoss
         actors, losses = {}, {}

@@ -20,6 +20,22 @@ from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import MultiAgentMLP
 
 
+def group_dims(env) -> dict[str, dict[str, int]]:
+    """Per group: agents, observation, received-message and action sizes, read from the specs."""
+    obs_spec, act_spec = env.observation_spec, env.full_action_spec
+    keys = obs_spec.keys(True, True)
+    dims = {}
+    for g in act_spec.keys():
+        action = act_spec[g, "action"]
+        dims[g] = {
+            "n": action.shape[-2],
+            "obs": obs_spec[g, "observation"].shape[-1],
+            "message": obs_spec[g, "message_in"].shape[-1] if (g, "message_in") in keys else 0,
+            "action": action.shape[-1],
+        }
+    return dims
+
+
 def mlp(in_dim: int, out_dim: int, hidden: Sequence[int]) -> nn.Sequential:
     """ReLU MLP ``in_dim → hidden… → out_dim`` (linear output)."""
     layers: list[nn.Module] = []

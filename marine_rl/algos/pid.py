@@ -1,4 +1,4 @@
-"""PID baseline (SPEC L3, paper §5.1) as a TensorDict policy.
+"""PID baseline (paper §5.1) as a TensorDict policy.
 
 The rudder follows a PID law on the heading error to the goal, e = θ (relative bearing of the
 goal, + to starboard): δ_cmd = K_p e + K_i ∫e dt − K_d r, where the derivative of the error is
@@ -18,20 +18,13 @@ policy is stateless.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from marine_rl.envs.base import CRUISE_SPEED
-from marine_rl.envs.collision import ShipCollisionEnv
-from marine_rl.envs.navigation import ShipNavigationEnv
-from marine_rl.errors import check_range
-
-# Ship observation layout indices (see the env modules).
-_NAV_YAW_RATE, _NAV_BEARINGS = 4, 5
-_COL_BEARING, _COL_YAW_RATE = 7, 10
+from marine_rl.config.algo import PIDConfig
+from marine_rl.envs.base import ShipEnvBase
 
 
 class PIDPolicy(TensorDictModuleBase):
@@ -42,7 +35,7 @@ class PIDPolicy(TensorDictModuleBase):
 
     def __init__(
         self,
-        env: ShipNavigationEnv | ShipCollisionEnv,
+        env: ShipEnvBase,
         kp: float = 2.0,
         ki: float = 0.0,
         kd: float = 8.0,
@@ -52,12 +45,16 @@ class PIDPolicy(TensorDictModuleBase):
         super().__init__()
         if target not in ("true", "random"):
             raise ValueError(f"target={target!r}: choose 'true' or 'random'")
-        self.navigation = isinstance(env, ShipNavigationEnv)
+        self.navigation = "speaker" in env.group_sizes  # the target comes from the speaker
         if target == "random" and not self.navigation:
             raise ValueError("target='random' exists only for the navigation scenario")
         self.kp, self.ki, self.kd = kp, ki, kd
         self.target = target
         self.params = env.params
+        self.cruise_speed = env.cruise_speed
+        layout = env.observation_layout
+        self._bearing = layout["bearing" if self.navigation else "goal_bearing"]
+        self._yaw_rate = layout["r"].start
         self.control_dt = env.control_dt
         self.n_ships = env.n_ships
         self.n_landmarks = getattr(env, "n_landmarks", 0)
@@ -74,10 +71,10 @@ class PIDPolicy(TensorDictModuleBase):
         self._choice: torch.Tensor | None = None
 
     def _heading_error(self, td: TensorDictBase, obs: torch.Tensor) -> torch.Tensor:
+        bearings = obs[..., self._bearing] * math.pi  # [..., n, M] (M = 1: the own goal)
         if not self.navigation:
-            return obs[..., _COL_BEARING] * math.pi
+            return bearings[..., 0]
         M = self.n_landmarks
-        bearings = obs[..., _NAV_BEARINGS : _NAV_BEARINGS + M] * math.pi  # [..., n, M]
         if self.target == "true":
             onehot = td.get(("speaker", "observation")).reshape(*obs.shape[:-1], M)
             index = onehot.argmax(-1, keepdim=True)
@@ -102,8 +99,7 @@ class PIDPolicy(TensorDictModuleBase):
         if self.stateful:
             self._refresh_state(tensordict, obs[..., 0])
         error = self._heading_error(tensordict, obs)
-        yaw_index = _NAV_YAW_RATE if self.navigation else _COL_YAW_RATE
-        r = obs[..., yaw_index] * CRUISE_SPEED / self.params.L  # undo the r·L/U0 scaling
+        r = obs[..., self._yaw_rate] * self.cruise_speed / self.params.L  # undo r·L/U0
         rudder = self.kp * error - self.kd * r
         if self.ki:
             self._integral = self._integral + error * self.control_dt
@@ -121,29 +117,13 @@ class PIDPolicy(TensorDictModuleBase):
         return tensordict
 
 
-@dataclass
-class PIDConfig:
-    """PID gains (``conf/algo/pid.yaml``): rudder [rad] per rad of heading error, per rad/s."""
-
-    name: str = "pid"
-    kp: float = 2.0
-    ki: float = 0.0
-    kd: float = 8.0
-
-    def validate(self) -> PIDConfig:
-        for field_name in ("kp", "ki", "kd"):
-            check_range(f"algo.{field_name}", getattr(self, field_name), 0.0, None)
-        return self
-
-
 class PIDAlgorithm:
     """The PID baseline behind the algorithm interface: nothing to train."""
 
-    on_policy = False
     trainable = False
+    buffer = None
 
-    def __init__(self, cfg: PIDConfig, env, scenario: str, total_frames: int, device="cpu"):
-        cfg.validate()
+    def __init__(self, cfg: PIDConfig, env, total_frames: int, device: str = "cpu"):
         self.policy = PIDPolicy(env.base_env, kp=cfg.kp, ki=cfg.ki, kd=cfg.kd)
         self.explore_policy = self.policy
         self.frames = 0

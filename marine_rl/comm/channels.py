@@ -1,4 +1,4 @@
-"""Communication channels as TorchRL transforms (SPEC §C).
+"""Communication channels as TorchRL transforms.
 
 A channel sits between the talking and the listening agents. Messages are actions: the env
 delivers what a group sent at step ``t`` to the listeners at ``t + 1`` under the observation key
@@ -15,7 +15,7 @@ A channel appended to the env (``TransformedEnv(env, channel)``) then acts on ev
   ``m ← √k·m/‖m‖`` (a zero message stays zero), then ``N(0, σ²)`` noise is added to every element;
   ``σ² = 10^(−snr_db/10)`` or ``sigma2`` given directly (exactly one of them).
 
-Rollout contract (SPEC C4): the channel never touches actions. For every key
+Rollout contract: the channel never touches actions. For every key
 ``(group, "message_in")`` it acts on, it writes the uncorrupted value, as the env delivered it (not
 thresholded, not normalised), under ``(group, "message_sent")``, declared in the observation spec,
 and overwrites ``(group, "message_in")`` with what the listeners receive. The talking agent's
@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 import torch
@@ -59,7 +58,9 @@ from torchrl.data import Binary, Composite, TensorSpec, Unbounded
 from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.transforms import Transform
 
-from marine_rl.errors import ConfigError, check_range
+from marine_rl.config.channel import ChannelConfig, resolve_sigma2, snr_db_to_sigma2
+from marine_rl.config.schema import from_mapping, validate
+from marine_rl.errors import ConfigError
 
 __all__ = [
     "MESSAGE_IN",
@@ -86,46 +87,6 @@ _EPOCH_ATTR = "_marine_rl_seed_epoch"
 
 # --------------------------------------------------------------------------------------------
 # Validation and small pure helpers
-
-
-def _as_float(field: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{field}={value!r} is not a number")
-    return float(value)
-
-
-def _check_p_e(p_e: Any) -> float:
-    return check_range("channel.p_e", _as_float("channel.p_e", p_e), 0.0, 1.0)
-
-
-def snr_db_to_sigma2(snr_db: float) -> float:
-    """Noise variance σ² = 10^(−SNR/10) for a signal of average power 1 (SNR in dB)."""
-    return 10.0 ** (-snr_db / 10.0)
-
-
-def _resolve_sigma2(snr_db: Any, sigma2: Any) -> tuple[float, float]:
-    """Return ``(snr_db, sigma2)`` from exactly one of them, validated."""
-    if (snr_db is None) == (sigma2 is None):
-        raise ConfigError(
-            "channel.snr_db / channel.sigma2: give exactly one of them for channel 'awgn' "
-            f"(got snr_db={snr_db!r}, sigma2={sigma2!r})"
-        )
-    if snr_db is not None:
-        snr_db = _as_float("channel.snr_db", snr_db)
-        check_range(
-            "channel.snr_db", snr_db, -math.inf, math.inf, low_inclusive=False, high_inclusive=False
-        )
-        try:
-            sigma2 = snr_db_to_sigma2(snr_db)
-        except OverflowError:
-            sigma2 = math.inf
-        if not math.isfinite(sigma2):
-            raise ConfigError(f"channel.snr_db={snr_db!r} is too low: sigma2 overflows")
-        return snr_db, sigma2
-    sigma2 = _as_float("channel.sigma2", sigma2)
-    check_range("channel.sigma2", sigma2, 0.0, math.inf, high_inclusive=False)
-    snr_db = math.inf if sigma2 == 0.0 else -10.0 * math.log10(sigma2)
-    return snr_db, sigma2
 
 
 def _check_seed(seed: Any) -> int | None:
@@ -424,7 +385,7 @@ class BinarySymmetricChannel(Channel):
         *,
         seed: int | None = None,
     ) -> None:
-        self.p_e = _check_p_e(p_e)
+        self.p_e = validate(ChannelConfig("bsc", p_e=p_e), "channel.").p_e
         super().__init__(in_keys, seed=seed)
 
     def _corrupt(self, message: torch.Tensor) -> torch.Tensor:
@@ -459,7 +420,8 @@ class AWGNChannel(Channel):
         *,
         seed: int | None = None,
     ) -> None:
-        self.snr_db, self.sigma2 = _resolve_sigma2(snr_db, sigma2)
+        validate(ChannelConfig("awgn", snr_db=snr_db, sigma2=sigma2), "channel.")
+        self.snr_db, self.sigma2 = resolve_sigma2(snr_db, sigma2)
         self.sigma = math.sqrt(self.sigma2)
         super().__init__(in_keys, seed=seed)
 
@@ -497,63 +459,6 @@ class AWGNChannel(Channel):
 CHANNELS: dict[str, type[Channel]] = {
     cls.name: cls for cls in (PerfectChannel, BlockedChannel, BinarySymmetricChannel, AWGNChannel)
 }
-_PARAMS: dict[str, tuple[str, ...]] = {
-    "perfect": (),
-    "blocked": (),
-    "bsc": ("p_e",),
-    "awgn": ("snr_db", "sigma2"),
-}
-
-
-@dataclass
-class ChannelConfig:
-    """Channel config (Hydra structured-config schema; ``conf/channel/<name>.yaml``).
-
-    Attributes:
-        name: ``perfect`` | ``blocked`` | ``bsc`` | ``awgn``.
-        p_e: bit-flip probability in [0, 1] (``bsc`` only, required there).
-        snr_db: signal-to-noise ratio in dB, finite (``awgn`` only; exclusive with ``sigma2``).
-        sigma2: noise variance ≥ 0 (``awgn`` only; exclusive with ``snr_db``).
-    """
-
-    name: str = "perfect"
-    p_e: float | None = None
-    snr_db: float | None = None
-    sigma2: float | None = None
-
-    @classmethod
-    def from_mapping(cls, data: Mapping[str, Any]) -> ChannelConfig:
-        """Build from a dict / DictConfig, refusing unknown fields."""
-        allowed = [f.name for f in fields(cls)]
-        for key in data:
-            if key not in allowed:
-                raise ConfigError(
-                    f"channel.{key} is not a channel field: allowed {', '.join(allowed)}"
-                )
-        return cls(**{key: data[key] for key in data})
-
-    def validate(self) -> ChannelConfig:
-        """Raise :class:`ConfigError` naming the field if anything is wrong; return ``self``."""
-        if not isinstance(self.name, str) or self.name not in CHANNELS:
-            raise ConfigError(
-                f"channel.name={self.name!r} is unknown: choose one of {', '.join(CHANNELS)}"
-            )
-        params = _PARAMS[self.name]
-        for field in ("p_e", "snr_db", "sigma2"):
-            value = getattr(self, field)
-            if value is not None and field not in params:
-                allowed = ", ".join(params) if params else "none"
-                raise ConfigError(
-                    f"channel.{field}={value!r} does not apply to channel '{self.name}' "
-                    f"(its parameters: {allowed})"
-                )
-        if self.name == "bsc":
-            if self.p_e is None:
-                raise ConfigError("channel.p_e is required for channel 'bsc': allowed [0, 1]")
-            _check_p_e(self.p_e)
-        elif self.name == "awgn":
-            _resolve_sigma2(self.snr_db, self.sigma2)
-        return self
 
 
 def make_channel(
@@ -566,8 +471,8 @@ def make_channel(
     if not isinstance(cfg, ChannelConfig):
         if not isinstance(cfg, Mapping):
             raise ConfigError(f"channel={cfg!r} is not a channel config mapping")
-        cfg = ChannelConfig.from_mapping(cfg)
-    cfg.validate()
+        cfg = from_mapping(ChannelConfig, dict(cfg), "channel.")
+    validate(cfg, "channel.")
     if cfg.name == "bsc":
         return BinarySymmetricChannel(cfg.p_e, in_keys, seed=seed)
     if cfg.name == "awgn":

@@ -17,7 +17,7 @@ from typing import Any
 import yaml
 
 from marine_rl.errors import ConfigError, check_range
-from marine_rl.paths import CONF_DIR
+from marine_rl.resources import CONF_DIR
 
 SHIP_CONF_DIR = CONF_DIR / "ship"
 
@@ -54,6 +54,7 @@ _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "rudder_rate_deg_s": (0.0, _INF, False, False),
     "n_max_rpm": (0.0, _INF, False, False),
     "T_n_s": (0.0, _INF, True, False),
+    "cruise_speed": (0.0, _INF, False, False),
 }
 
 
@@ -116,6 +117,7 @@ class ShipParams:
     rudder_rate_deg_s: float
     n_max_rpm: float
     T_n_s: float
+    cruise_speed: float  # service speed [m/s]: the velocity scale of the envs' observations
 
     # ---- construction -------------------------------------------------------------------------
     @classmethod

@@ -1,26 +1,34 @@
-"""Shared machinery of the ship environments: batched ship state, actuators, specs, scaling.
+"""The ship environments' shared machinery: the step template, ship state, actuators, specs.
 
-Both scenarios are TorchRL ``EnvBase`` subclasses with ``batch_size=[num_envs]``, one
+Both ship scenarios are TorchRL ``EnvBase`` subclasses with ``batch_size=[num_envs]``, one
 sub-TensorDict per agent group (``[num_envs, n_agents]``), ``done``/``terminated``/``truncated``
-at the root and a global ``state`` for centralised critics (SPEC E1). Messages are actions; what
-a group sent at step t is delivered to the listeners at t + 1 under ``(group, "message_in")``,
-zeros after a reset (SPEC C1). A channel transform appended to the env corrupts those keys.
+at the root and a global ``state`` for centralised critics. Messages are actions: what a group
+sent at step t is delivered to the listeners at t + 1 under ``(group, "message_in")``, zeros after
+a reset. A channel transform appended to the env corrupts those keys.
+
+:class:`ShipEnvBase` runs every step the same way — check the actions, map them to commands,
+integrate the physics, deliver the messages, score the step, decide the end, observe — and a
+scenario fills in the hooks (``_start_episodes``, ``_hold_commands``, ``_before_physics``,
+``_deliver_messages``, ``_advance_episode``, ``_terminated``, ``_features``) plus its specs and
+its metrics (``episode_metrics``, ``summarize``). Observations are declared once, by name
+(``_observation_fields``), so policies, rendering and analysis read them by name through
+:attr:`ShipEnvBase.observation_layout`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Binary, Bounded, Categorical, Composite
+from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from marine_rl.dynamics.mmg import MMG, N, U, V, initial_state, self_propulsion_revolutions
+from marine_rl.config.scenario import ShipScenarioConfig
+from marine_rl.dynamics.mmg import MMG, N, PSI, U, V, initial_state, self_propulsion_revolutions
 from marine_rl.dynamics.params import ShipParams
 from marine_rl.errors import ConfigError, check_range
-
-CRUISE_SPEED = 1.179  # m/s: self-propulsion point of the 7 m hull (SPEC D6); scales velocities
 
 
 def message_spec(shape: tuple[int, ...], binary: bool, device, dtype) -> Bounded | Binary:
@@ -31,52 +39,42 @@ def message_spec(shape: tuple[int, ...], binary: bool, device, dtype) -> Bounded
 
 
 def group(shape: tuple[int, ...], **leaves) -> Composite:
-    """A group composite whose batch carries the agent dimension (torchrl.md §1.3)."""
+    """A group composite whose batch carries the agent dimension."""
     return Composite(**leaves, shape=shape)
 
 
 class ShipEnvBase(EnvBase):
-    """Batched ships driven by ``[n_cmd, δ_cmd] ∈ [-1, 1]²`` actions, one control step at a time.
-
-    Subclasses build their specs, sample episodes in ``_sample_episodes(mask)`` and compute
-    observations and rewards; this class holds the physics, the actuator mapping, seeding and the
-    reset/step bookkeeping shared by both scenarios.
-    """
+    """Batched ships driven by ``[n_cmd, δ_cmd] ∈ [-1, 1]²`` actions, one control step at a time
+    (the step template of the module docstring)."""
 
     batch_locked = True
 
     def __init__(
         self,
+        cfg: ShipScenarioConfig,
         *,
         num_envs: int,
-        n_ships: int,
-        ship: str | ShipParams,
-        control_dt: float,
-        physics_dt: float,
-        max_steps: int,
-        compile_physics: bool = False,
         device: str | torch.device,
         dtype: torch.dtype,
         seed: int | None,
     ):
         check_range("num_envs", num_envs, 1, None)
-        check_range("control_dt", control_dt, 0.0, None, low_inclusive=False)
-        check_range("physics_dt", physics_dt, 0.0, control_dt, low_inclusive=False)
-        check_range("max_steps", max_steps, 1, None)
         if dtype not in (torch.float32, torch.float64):
             raise ConfigError(f"dtype={dtype} is not supported: choose torch.float32 or float64")
         super().__init__(batch_size=torch.Size([int(num_envs)]), device=device)
+        self.cfg = cfg
         self.num_envs = int(num_envs)
-        self.n_ships = int(n_ships)
-        self.params = ship if isinstance(ship, ShipParams) else ShipParams.load(ship)
-        self.model = MMG(self.params, dt=physics_dt)
-        self.control_dt = float(control_dt)
+        self.n_ships = int(cfg.n_ships)
+        self.params = ShipParams.load(cfg.ship)
+        self.model = MMG(self.params, dt=cfg.physics_dt)
+        self.control_dt = float(cfg.control_dt)
         self._physics = self.model.step
-        if compile_physics:  # one fused kernel per control step; same trajectories (a test)
+        if cfg.compile_physics:  # one fused kernel per control step; same trajectories (a test)
             self._physics = torch.compile(self.model.step, dynamic=True, fullgraph=True)
-        self.max_steps = int(max_steps)
+        self.max_steps = int(cfg.max_steps)
         self.dtype = dtype
-        self.n_cruise = self_propulsion_revolutions(self.params, CRUISE_SPEED)
+        self.cruise_speed = self.params.cruise_speed
+        self.n_cruise = self_propulsion_revolutions(self.params, self.cruise_speed)
         self.rng = torch.Generator(device=self.device)
         self.rng.manual_seed(0 if seed is None else int(seed))
         B, n = self.num_envs, self.n_ships
@@ -84,7 +82,55 @@ class ShipEnvBase(EnvBase):
         self.rev_limit = torch.ones(B, n, dtype=dtype, device=self.device)  # fraction of n_max
         self.step_count = torch.zeros(B, dtype=torch.long, device=self.device)
 
-    # ---- helpers for subclasses ---------------------------------------------------------------
+    @classmethod
+    def from_config(
+        cls,
+        cfg: ShipScenarioConfig,
+        *,
+        num_envs: int = 1,
+        binary_messages: bool = False,
+        device: str | torch.device = "cpu",
+        dtype: torch.dtype = torch.float32,
+        seed: int | None = None,
+    ) -> ShipEnvBase:
+        """The env of a validated scenario config (what :func:`marine_rl.envs.make_env` builds)."""
+        return cls(
+            num_envs=num_envs,
+            binary_messages=binary_messages,
+            device=device,
+            dtype=dtype,
+            seed=seed,
+            **cfg.env_kwargs(),
+        )
+
+    def extra_transforms(self) -> list:
+        """Transforms the scenario needs between the channel and the counters (none)."""
+        return []
+
+    # ---- observations, declared once ----------------------------------------------------------
+    def _observation_fields(self) -> list[tuple[str, int]]:
+        """(name, width) of each ship observation feature, in order (scenario hook)."""
+        raise NotImplementedError
+
+    @property
+    def observation_layout(self) -> dict[str, slice]:
+        """Name → slice of the ship observation vector (``("ships", "observation")``)."""
+        out, start = {}, 0
+        for name, width in self._observation_fields():
+            out[name] = slice(start, start + width)
+            start += width
+        return out
+
+    @property
+    def ship_obs_dim(self) -> int:
+        return sum(width for _, width in self._observation_fields())
+
+    def _pack(self, features: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The ship observation ``[B, n, obs]`` from named features ``[B, n]`` or ``[B, n, w]``."""
+        parts = [features[name] for name, _ in self._observation_fields()]
+        return torch.cat([p if p.dim() == 3 else p.unsqueeze(-1) for p in parts], dim=-1)
+
+    # ---- helpers for scenarios ----------------------------------------------------------------
     def _zeros(self, *shape: int, dtype: torch.dtype | None = None) -> torch.Tensor:
         return torch.zeros(*shape, dtype=dtype or self.dtype, device=self.device)
 
@@ -111,6 +157,20 @@ class ShipEnvBase(EnvBase):
             dtype=self.dtype,
         )
 
+    def _reward_specs(self) -> Composite:
+        return Composite(
+            {
+                g: group((self.num_envs, n), reward=Unbounded((self.num_envs, n, 1), **self._dd))
+                for g, n in self.group_sizes.items()
+            },
+            shape=(self.num_envs,),
+            device=self.device,
+        )
+
+    @property
+    def _dd(self) -> dict[str, Any]:
+        return {"device": self.device, "dtype": self.dtype}
+
     @staticmethod
     def _checked(td: TensorDictBase, key: tuple[str, str]) -> torch.Tensor:
         """The action under ``key``; a NaN or inf raises instead of poisoning the ship state."""
@@ -129,9 +189,6 @@ class ShipEnvBase(EnvBase):
         delta_cmd = a[..., 1] * self.params.delta_max
         return delta_cmd, n_cmd
 
-    def _advance_ships(self, delta_cmd: torch.Tensor, n_cmd: torch.Tensor) -> None:
-        self.ship_state = self._physics(self.ship_state, delta_cmd, n_cmd, self.control_dt)
-
     def _start_ships(
         self,
         mask: torch.Tensor,
@@ -143,7 +200,7 @@ class ShipEnvBase(EnvBase):
         n0 = (
             torch.as_tensor(self.n_cruise, dtype=self.dtype, device=self.device)
             * speed
-            / CRUISE_SPEED
+            / self.cruise_speed
         )
         fresh = initial_state(
             speed.shape,
@@ -161,15 +218,16 @@ class ShipEnvBase(EnvBase):
         """(u / U0, v / U0, drift angle β [rad]) of every ship."""
         s = self.ship_state
         beta = torch.atan2(-s[..., V], s[..., U])
-        return s[..., U] / CRUISE_SPEED, s[..., V] / CRUISE_SPEED, beta
+        return s[..., U] / self.cruise_speed, s[..., V] / self.cruise_speed, beta
+
+    def _velocity(self) -> torch.Tensor:
+        """Velocity over the ground [m/s], earth frame (north, east): ``[B, n, 2]``."""
+        s = self.ship_state
+        c, sn = torch.cos(s[..., PSI]), torch.sin(s[..., PSI])
+        return torch.stack((s[..., U] * c - s[..., V] * sn, s[..., U] * sn + s[..., V] * c), -1)
 
     def _rev_fraction(self) -> torch.Tensor:
         return self.ship_state[..., N] / self.params.n_max
-
-    def _reset_mask(self, tensordict: TensorDictBase | None) -> torch.Tensor:
-        if tensordict is not None and "_reset" in tensordict.keys():
-            return tensordict.get("_reset").reshape(self.num_envs)
-        return torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
 
     def _set_seed(self, seed: int | None) -> None:
         self.rng.manual_seed(0 if seed is None else int(seed))
@@ -179,12 +237,71 @@ class ShipEnvBase(EnvBase):
         truncated = truncated.view(self.num_envs, 1) & ~terminated
         return {"done": terminated | truncated, "terminated": terminated, "truncated": truncated}
 
-    def _td(self, data: dict, group_sizes: dict[str, int]) -> TensorDict:
-        """Root TensorDict whose group entries carry their agent dim (torchrl.md §1.3)."""
+    def _td(self, data: dict) -> TensorDict:
+        """Root TensorDict whose group entries carry their agent dim."""
         B = self.num_envs
-        for name, n in group_sizes.items():
+        for name, n in self.group_sizes.items():
             data[name] = TensorDict(data[name], batch_size=(B, n), device=self.device)
         return TensorDict(data, batch_size=self.batch_size, device=self.device)
+
+    # ---- the template ---------------------------------------------------------------------------
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        if tensordict is not None and "_reset" in tensordict.keys():
+            mask = tensordict.get("_reset").reshape(self.num_envs)
+        else:
+            mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        self._start_episodes(mask)
+        self.message_in = torch.where(mask.view(-1, 1, 1), 0.0, self.message_in)
+        self.step_count = torch.where(mask, 0, self.step_count)
+        no = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        return self._td({**self._observe(), **self._done_td(no, no)})
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        actions = {g: self._checked(tensordict, (g, "action")) for g in self.group_sizes}
+        delta_cmd, n_cmd = self._hold_commands(*self._commands(actions["ships"][..., :2]))
+        before = self._before_physics()
+        self.ship_state = self._physics(self.ship_state, delta_cmd, n_cmd, self.control_dt)
+        self.step_count = self.step_count + 1
+        self._deliver_messages(actions)
+        per_ship = self._advance_episode(before)
+        terminated = self._terminated()
+        truncated = self.step_count >= self.max_steps
+        out = self._observe()
+        team = per_ship.sum(-1, keepdim=True).unsqueeze(-1)  # [B, 1, 1]: the team reward
+        for g, n in self.group_sizes.items():
+            out[g]["reward"] = team.expand(self.num_envs, n, 1)
+        return self._td({**out, **self._done_td(terminated, truncated)})
+
+    # ---- scenario hooks -------------------------------------------------------------------------
+    def _start_episodes(self, mask: torch.Tensor) -> None:
+        """Sample new episodes for the envs in ``mask [B]`` (ships, goals, episode state)."""
+        raise NotImplementedError
+
+    def _hold_commands(
+        self, delta_cmd: torch.Tensor, n_cmd: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Commands after the scenario's overrides (none)."""
+        return delta_cmd, n_cmd
+
+    def _before_physics(self) -> dict[str, torch.Tensor]:
+        """What the step's scoring needs from before the physics (nothing)."""
+        return {}
+
+    def _deliver_messages(self, actions: dict[str, torch.Tensor]) -> None:
+        """Set ``self.message_in`` from the talking groups' actions."""
+        raise NotImplementedError
+
+    def _advance_episode(self, before: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Update the episode state after the physics; return the per-ship reward ``[B, n]``."""
+        raise NotImplementedError
+
+    def _terminated(self) -> torch.Tensor:
+        """Which envs ended their episode ``[B]``."""
+        raise NotImplementedError
+
+    def _observe(self) -> dict:
+        """The observation entries of every group and the root ``state``."""
+        raise NotImplementedError
 
 
 def goal_reward(

@@ -1,13 +1,13 @@
 """Scenario "collision": ships blind to each other reach their goals and pass as COLREGs require.
 
-SPEC §A. One group ``"ships"`` [num_envs, n_ships].
+One group ``"ships"`` [num_envs, n_ships].
 
 - observation (scaled to O(1)): δ/δ_max, β/π, sin ψ, cos ψ, p_x/R2, p_y/R2 (position relative to
   the meeting point P), d/R2 and θ/π (distance and relative bearing of the own goal), u/U0, v/U0,
   r·L/U0; the messages received from the other ships are ``("ships", "message_in")``,
   ``(n_ships − 1)·k`` values in ship-index order (self skipped).
 - action: [n_cmd, δ_cmd, message (k values)] in [-1, 1].
-- reward per ship r = r_goal + r_COLREGs + r_collision (SPEC A4): r_goal as in navigation
+- reward per ship r = r_goal + r_COLREGs + r_collision: r_goal as in navigation
   (the bonus on arrival, λ_goal·distance before, 0 after);
   r_COLREGs = ±``r_colregs`` for a give-way ship while its encounter label is held (from the
   onset of risk until the pair opens), + when it turned to starboard by more than
@@ -17,7 +17,7 @@ SPEC §A. One group ``"ships"`` [num_envs, n_ships].
   ship receives the team reward Σ_ships r.
 - episode: terminated when all ships have reached their goals (latched) or, if
   ``end_on_collision``, at a collision; truncated after ``max_steps``.
-- ``cooperative=False`` (paper §5.3, SPEC A5): stand-on ships hold δ = 0 and the cruise
+- ``cooperative=False`` (paper §5.3): stand-on ships hold δ = 0 and the cruise
   revolutions and act only through their messages; in head-on ship 1 is the stand-on ship.
 
 ``("ships", "info")`` carries what metrics and rendering need (policies must not read it).
@@ -26,74 +26,26 @@ SPEC §A. One group ``"ships"`` [num_envs, n_ships].
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import replace
 
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 
-from marine_rl.dynamics.mmg import DELTA, PSI, R, U, V, X, Y
-from marine_rl.envs import colregs
-from marine_rl.envs.base import (
-    CRUISE_SPEED,
-    ShipEnvBase,
-    angle_feature,
-    goal_reward,
-    group,
-    message_spec,
-)
-from marine_rl.envs.encounters import EncounterConfig, sample_fleet
-from marine_rl.errors import ConfigError, check_bools, check_range
+from marine_rl.config.scenario import CollisionConfig
+from marine_rl.config.schema import validate
+from marine_rl.dynamics.mmg import DELTA, PSI, R, X, Y
+from marine_rl.envs.base import ShipEnvBase, angle_feature, goal_reward, group, message_spec
+from marine_rl.envs.episodes import at_end, first_episode_end, path_length, rate, rate_summary
+from marine_rl.maritime import colregs
+from marine_rl.maritime.encounters import sample_fleet
 
-OBS_DIM = 11
-
-
-@dataclass
-class CollisionConfig(EncounterConfig):
-    """Every constructor argument of :class:`ShipCollisionEnv` except the runtime ones."""
-
-    n_ships: int = 2
-    message_dim: int = 3
-    cooperative: bool = True
-    ship: str = "usv7"
-    control_dt: float = 4.0  # s
-    physics_dt: float = 1.5  # s: RK4 substep (benchmarks/integrator_accuracy.py)
-    compile_physics: bool = False  # torch.compile the MMG control step (costs ~1 min at start)
-    max_steps: int = 40
-    goal_radius: float = 10.0  # m
-    r_goal: float = 10.0
-    lambda_goal: float = -0.01  # per metre
-    r_colregs: float = 0.2
-    turn_threshold_deg: float = 1.0  # heading change per step that counts as a starboard turn
-    r_collision: float = 10.0
-    collision_distance: float | None = None  # m; None = L (2 S_r = L, paper §4.2)
-    end_on_collision: bool = True
-
-    def validate(self) -> CollisionConfig:
-        """Raise :class:`ConfigError` naming the first bad field and its allowed range."""
-        check_bools("", self)
-        for name in ("n_ships", "message_dim", "max_steps"):
-            if not isinstance(getattr(self, name), int):
-                raise ConfigError(f"{name}={getattr(self, name)!r} must be an integer")
-        check_range("n_ships", self.n_ships, 2, None)
-        check_range("message_dim", self.message_dim, 1, None)
-        check_range("max_steps", self.max_steps, 1, None)
-        check_range("goal_radius", self.goal_radius, 0.0, None, low_inclusive=False)
-        check_range("lambda_goal", self.lambda_goal, None, 0.0)
-        check_range("r_colregs", self.r_colregs, 0.0, None)
-        check_range("r_collision", self.r_collision, 0.0, None)
-        check_range("turn_threshold_deg", self.turn_threshold_deg, 0.0, 90.0)
-        if self.collision_distance is not None:
-            check_range(
-                "collision_distance", self.collision_distance, 0.0, None, low_inclusive=False
-            )
-        super().validate()
-        return self
-
-    def encounter_config(self) -> EncounterConfig:
-        """The sampler's part of this config."""
-        names = EncounterConfig.__dataclass_fields__
-        return EncounterConfig(**{k: v for k, v in asdict(self).items() if k in names})
+#: Encounter code -> name in the evaluation JSON.
+ENCOUNTER_NAMES = {
+    int(colregs.Encounter.HEAD_ON): "head_on",
+    int(colregs.Encounter.CROSSING): "crossing",
+    int(colregs.Encounter.OVERTAKING): "overtaking",
+}
 
 
 def _segment_min_distance(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
@@ -125,21 +77,11 @@ class ShipCollisionEnv(ShipEnvBase):
     ):
         cfg = CollisionConfig(
             n_ships=n_ships, message_dim=message_dim, cooperative=cooperative, **options
-        ).validate()
-        self.cfg = cfg
-        super().__init__(
-            num_envs=num_envs,
-            n_ships=cfg.n_ships,
-            ship=cfg.ship,
-            control_dt=cfg.control_dt,
-            physics_dt=cfg.physics_dt,
-            compile_physics=cfg.compile_physics,
-            max_steps=cfg.max_steps,
-            device=device,
-            dtype=dtype,
-            seed=seed,
         )
-        self.encounter_cfg = cfg.encounter_config()
+        super().__init__(
+            validate(cfg, "scenario."), num_envs=num_envs, device=device, dtype=dtype, seed=seed
+        )
+        self.encounter_cfg = replace(cfg.encounter_config(), speed=cfg.speed or self.cruise_speed)
         self.message_dim = cfg.message_dim
         self.binary_messages = bool(binary_messages)
         self.collision_distance = (
@@ -163,6 +105,10 @@ class ShipCollisionEnv(ShipEnvBase):
         self._make_specs()
 
     # ---- specs --------------------------------------------------------------------------------
+    def _observation_fields(self) -> list[tuple[str, int]]:
+        names = ("delta", "beta", "sin_psi", "cos_psi", "x", "y", "goal_distance", "goal_bearing")
+        return [(name, 1) for name in (*names, "u", "v", "r")]
+
     def _make_specs(self) -> None:
         B, n, k = self.num_envs, self.n_ships, self.message_dim
         dev, dt = self.device, self.dtype
@@ -171,6 +117,7 @@ class ShipCollisionEnv(ShipEnvBase):
         info = Composite(
             position=Unbounded((B, n, 2), device=dev, dtype=dt),
             heading=Unbounded(sh, device=dev, dtype=dt),
+            velocity=Unbounded((B, n, 2), device=dev, dtype=dt),
             goal=Unbounded((B, n, 2), device=dev, dtype=dt),
             distance=Unbounded(sh, device=dev, dtype=dt),
             reached=flag.clone(),
@@ -186,11 +133,11 @@ class ShipCollisionEnv(ShipEnvBase):
         self.observation_spec = Composite(
             ships=group(
                 sh,
-                observation=Unbounded((B, n, OBS_DIM), device=dev, dtype=dt),
+                observation=Unbounded((B, n, self.ship_obs_dim), device=dev, dtype=dt),
                 message_in=message_spec((B, n, (n - 1) * k), self.binary_messages, dev, dt),
                 info=info,
             ),
-            state=Unbounded((B, n * OBS_DIM), device=dev, dtype=dt),
+            state=Unbounded((B, n * self.ship_obs_dim), device=dev, dtype=dt),
             shape=(B,),
             device=dev,
         )
@@ -199,19 +146,10 @@ class ShipCollisionEnv(ShipEnvBase):
             shape=(B,),
             device=dev,
         )
-        self.reward_spec = Composite(
-            ships=group(sh, reward=Unbounded((B, n, 1), device=dev, dtype=dt)),
-            shape=(B,),
-            device=dev,
-        )
+        self.reward_spec = self._reward_specs()
         self.done_spec = self._done_specs()
 
     # ---- COLREGs state ------------------------------------------------------------------------
-    def _velocity(self) -> torch.Tensor:
-        s = self.ship_state
-        c, sn = torch.cos(s[..., PSI]), torch.sin(s[..., PSI])
-        return torch.stack((s[..., U] * c - s[..., V] * sn, s[..., U] * sn + s[..., V] * c), -1)
-
     def _update_labels(self, fresh: torch.Tensor | None = None) -> None:
         """Classify every pair, freeze labels at the onset of risk, release them once opening."""
         s = self.ship_state
@@ -229,8 +167,7 @@ class ShipCollisionEnv(ShipEnvBase):
         self.label, self.role, self.frozen = out.encounter, out.role, out.frozen
 
     # ---- episodes -----------------------------------------------------------------------------
-    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
-        mask = self._reset_mask(tensordict)
+    def _start_episodes(self, mask: torch.Tensor) -> None:
         B, n = self.num_envs, self.n_ships
         sample = sample_fleet(
             self.encounter_cfg, n, (B,), generator=self.rng, device=self.device, dtype=self.dtype
@@ -240,8 +177,6 @@ class ShipCollisionEnv(ShipEnvBase):
         self.goal = torch.where(m3, sample.goal, self.goal)
         self.rev_limit = torch.where(m2, sample.rev_fraction, self.rev_limit)
         self.reached = self.reached & ~m2
-        self.message_in = torch.where(m3, 0.0, self.message_in)
-        self.step_count = torch.where(mask, 0, self.step_count)
         self.collided = self.collided & ~mask
         p = self.ship_state[..., X : Y + 1]
         self.min_separation = torch.where(
@@ -254,8 +189,6 @@ class ShipCollisionEnv(ShipEnvBase):
         head_on = (self.label == int(colregs.Encounter.HEAD_ON)).any(-1)
         stand_on = ~gives_way.any(-1) | (head_on & (torch.arange(n, device=self.device) == 1))
         self.stand_on = torch.where(m2, stand_on, self.stand_on)
-        no = torch.zeros(B, dtype=torch.bool, device=self.device)
-        return self._td({**self._observe(), **self._done_td(no, no)}, self.group_sizes)
 
     def _goal_geometry(self) -> tuple[torch.Tensor, torch.Tensor]:
         s = self.ship_state
@@ -277,21 +210,20 @@ class ShipCollisionEnv(ShipEnvBase):
         u, v, beta = self._speed_features()
         bearing, dist = self._goal_geometry()
         scale = self.encounter_cfg.r2
-        obs = torch.stack(
-            (
-                s[..., DELTA] / self.params.delta_max,
-                angle_feature(beta),
-                torch.sin(s[..., PSI]),
-                torch.cos(s[..., PSI]),
-                s[..., X] / scale,
-                s[..., Y] / scale,
-                dist / scale,
-                angle_feature(bearing),
-                u,
-                v,
-                s[..., R] * self.params.L / CRUISE_SPEED,
-            ),
-            dim=-1,
+        obs = self._pack(
+            {
+                "delta": s[..., DELTA] / self.params.delta_max,
+                "beta": angle_feature(beta),
+                "sin_psi": torch.sin(s[..., PSI]),
+                "cos_psi": torch.cos(s[..., PSI]),
+                "x": s[..., X] / scale,
+                "y": s[..., Y] / scale,
+                "goal_distance": dist / scale,
+                "goal_bearing": angle_feature(bearing),
+                "u": u,
+                "v": v,
+                "r": s[..., R] * self.params.L / self.cruise_speed,
+            }
         )
         per_env = self.min_separation.view(B, 1).expand(B, n)
         return {
@@ -301,6 +233,7 @@ class ShipCollisionEnv(ShipEnvBase):
                 "info": {
                     "position": s[..., X : Y + 1],
                     "heading": s[..., PSI],
+                    "velocity": self._velocity(),
                     "goal": self.goal,
                     "distance": dist,
                     "reached": self.reached,
@@ -313,48 +246,98 @@ class ShipCollisionEnv(ShipEnvBase):
                     "collided": self.collided.view(B, 1).expand(B, n),
                 },
             },
-            "state": obs.reshape(B, n * OBS_DIM),
+            "state": obs.reshape(B, n * self.ship_obs_dim),
         }
 
-    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        B, n, k, cfg = self.num_envs, self.n_ships, self.message_dim, self.cfg
-        action = self._checked(tensordict, ("ships", "action"))
-        delta_cmd, n_cmd = self._commands(action[..., :2])
-        if not cfg.cooperative:
-            hold = self.stand_on
-            delta_cmd = torch.where(hold, 0.0, delta_cmd)
-            n_cmd = torch.where(hold, self.n_cruise * self.rev_limit, n_cmd)
-        give_way = self._give_way_now()
-        p0, psi0 = self.ship_state[..., X : Y + 1], self.ship_state[..., PSI]
-        self._advance_ships(delta_cmd, n_cmd)
-        self.step_count = self.step_count + 1
+    def _hold_commands(
+        self, delta_cmd: torch.Tensor, n_cmd: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        if self.cfg.cooperative:
+            return delta_cmd, n_cmd
+        hold = self.stand_on  # non-cooperative: stand-on ships keep δ = 0 and cruise revolutions
+        return torch.where(hold, 0.0, delta_cmd), torch.where(
+            hold, self.n_cruise * self.rev_limit, n_cmd
+        )
 
-        message = action[..., 2:].clamp(-1.0, 1.0)
+    def _before_physics(self) -> dict[str, torch.Tensor]:
+        s = self.ship_state
+        return {"give_way": self._give_way_now(), "position": s[..., X : Y + 1], "psi": s[..., PSI]}
+
+    def _deliver_messages(self, actions: dict[str, torch.Tensor]) -> None:
+        B, n, k = self.num_envs, self.n_ships, self.message_dim
+        message = actions["ships"][..., 2:].clamp(-1.0, 1.0)
         if self.binary_messages:
             message = (message > 0).to(self.dtype)
         self.message_in = message[:, self._others].reshape(B, n, (n - 1) * k)
 
+    def _advance_episode(self, before: dict[str, torch.Tensor]) -> torch.Tensor:
+        cfg = self.cfg
         p1, psi1 = self.ship_state[..., X : Y + 1], self.ship_state[..., PSI]
-        pair_min = _segment_min_distance(p0, p1)
+        pair_min = _segment_min_distance(before["position"], p1)
         hit = (pair_min < self.collision_distance).any(-1)  # [B, n]
         self.collided = self.collided | hit.any(-1)
         self.min_separation = torch.minimum(self.min_separation, pair_min.amin((-1, -2)))
         _, dist = self._goal_geometry()
-        before = self.reached
+        reached_before = self.reached
         self.reached = self.reached | (dist < cfg.goal_radius)
 
-        turned = colregs.wrap_to_pi(psi1 - psi0)
+        turned = colregs.wrap_to_pi(psi1 - before["psi"])
         starboard = turned > math.radians(cfg.turn_threshold_deg)
         r_colregs = torch.where(
-            give_way, torch.where(starboard, cfg.r_colregs, -cfg.r_colregs), 0.0
+            before["give_way"], torch.where(starboard, cfg.r_colregs, -cfg.r_colregs), 0.0
         )
-        r_goal = goal_reward(before, self.reached, dist, cfg.r_goal, cfg.lambda_goal)
+        r_goal = goal_reward(reached_before, self.reached, dist, cfg.r_goal, cfg.lambda_goal)
         per_ship = r_goal + r_colregs - cfg.r_collision * hit.to(self.dtype)
-        team = per_ship.sum(-1, keepdim=True)
         self._update_labels()
+        return per_ship
 
-        terminated = self.reached.all(-1) | (self.collided & cfg.end_on_collision)
-        truncated = self.step_count >= self.max_steps
-        out = self._observe()
-        out["ships"]["reward"] = team.unsqueeze(-1).expand(B, n, 1)
-        return self._td({**out, **self._done_td(terminated, truncated)}, self.group_sizes)
+    def _terminated(self) -> torch.Tensor:
+        return self.reached.all(-1) | (self.collided & self.cfg.end_on_collision)
+
+    # ---- metrics ------------------------------------------------------------------------------
+    def episode_metrics(self, rollout: TensorDictBase) -> dict[str, torch.Tensor]:
+        """Per-episode tensors of each env's first episode in ``rollout [E, T]``."""
+        end = first_episode_end(rollout)
+        info = rollout.get(("next", "ships", "info"))
+        collided = at_end(info.get("collided"), end)[:, 0]
+        first_info = rollout.get(("ships", "info"))
+        encounter = first_info.get("encounter")[:, 0]  # labels at the start, [E, n, n]
+        valid = torch.arange(rollout.shape[1], device=end.device) <= end.unsqueeze(-1)
+        comp = colregs.colregs_compliance(
+            info.get("position"),
+            info.get("heading"),
+            encounter,
+            first_info.get("role")[:, 0],
+            valid=valid,
+        )
+        return {
+            "steps": (end + 1).to(torch.float32),
+            "final_distance": at_end(info.get("distance"), end),
+            "path_length": path_length(rollout, end),
+            "success": at_end(info.get("reached"), end).all(-1) & ~collided,
+            "collision": collided,
+            "min_separation": at_end(info.get("min_separation"), end)[:, 0],
+            "give_way_obligated": comp.ship_obligated,  # [E, n]
+            "give_way_compliant": comp.ship_compliant & comp.ship_obligated,
+            "encounter": encounter[:, 0, 1] if encounter.shape[-1] == 2 else torch.zeros_like(end),
+        }
+
+    @staticmethod
+    def summarize(per_episode: dict[str, torch.Tensor]) -> dict:
+        """The evaluation JSON of :meth:`episode_metrics`' tensors."""
+        success, encounter = per_episode["success"], per_episode["encounter"]
+        n_obligated = int(per_episode["give_way_obligated"].sum())
+        compliant = int(per_episode["give_way_compliant"].sum())
+        return {
+            **rate_summary(per_episode),
+            "collision_rate": float(per_episode["collision"].float().mean()),
+            "collision_ci95": rate(per_episode["collision"])["ci95"],
+            "colregs_compliance_rate": compliant / n_obligated if n_obligated else None,
+            "min_separation_mean": float(per_episode["min_separation"].mean()),
+            "total_path_length_mean": float(per_episode["path_length"].sum(-1).mean()),
+            "success_by_encounter": {
+                name: rate(success[encounter == code])
+                for code, name in ENCOUNTER_NAMES.items()
+                if bool((encounter == code).any())
+            },
+        }

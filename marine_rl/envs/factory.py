@@ -1,86 +1,77 @@
-"""``make_env``: scenario + channel + the standard transforms, from config data (SPEC C2, E1).
+"""``make_env``: a registered scenario with its channel and the standard transforms.
 
-Scenarios are named by ``conf/scenario/<name>.yaml`` (a ``name`` plus the fields of the
-scenario's config dataclass); channels by ``conf/channel/<name>.yaml``. A scenario without a
-channel gets its default one: ``perfect`` for navigation, ``awgn`` for collision (SPEC A1).
+The scenario and the channel come as config mappings, schema instances or names of files in
+``conf/``; the registry (:mod:`marine_rl.config.registry`) says which env class builds the
+scenario and which channel it gets by default.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import fields
 from typing import Any
 
 import torch
-import yaml
 from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
 
-from marine_rl.comm.channels import ChannelConfig, make_channel
-from marine_rl.envs.collision import CollisionConfig, ShipCollisionEnv
-from marine_rl.envs.navigation import NavigationConfig, ShipNavigationEnv
-from marine_rl.errors import ConfigError, check_fields
-from marine_rl.paths import CONF_DIR
-
-#: name -> (env class, config schema, default channel)
-SCENARIOS: dict[str, tuple[type, type, str]] = {
-    "navigation": (ShipNavigationEnv, NavigationConfig, "perfect"),
-    "collision": (ShipCollisionEnv, CollisionConfig, "awgn"),
-}
+from marine_rl.comm.channels import make_channel
+from marine_rl.config.channel import ChannelConfig
+from marine_rl.config.registry import get_scenario
+from marine_rl.config.scenario import ScenarioConfig
+from marine_rl.config.schema import from_mapping
+from marine_rl.errors import ConfigError
+from marine_rl.resources import load_conf
 
 
-def load_conf(group: str, name: str) -> dict[str, Any]:
-    """The mapping in ``conf/<group>/<name>.yaml``; unknown names list the choices."""
-    path = CONF_DIR / group / f"{name}.yaml"
-    if not path.is_file():
-        choices = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
-        raise ConfigError(f"{group}={name!r} is unknown: choose one of {', '.join(choices)}")
-    return yaml.safe_load(path.read_text()) or {}
+def scenario_config(cfg: Mapping[str, Any] | ScenarioConfig | str) -> ScenarioConfig:
+    """A validated scenario schema instance from a mapping (with ``name``), instance or name."""
+    if isinstance(cfg, str):
+        cfg = load_conf("scenario", cfg)
+    if isinstance(cfg, ScenarioConfig):
+        return from_mapping(type(cfg), vars(cfg), "scenario.")
+    entry = get_scenario(dict(cfg).get("name"))
+    return from_mapping(entry.config, dict(cfg), "scenario.")
 
 
-def scenario_config(cfg: Mapping[str, Any]) -> tuple[str, NavigationConfig | CollisionConfig]:
-    """Validate a scenario mapping (``name`` + config fields) into its schema dataclass."""
-    data = dict(cfg)
-    name = data.pop("name", None)
-    if name not in SCENARIOS:
-        raise ConfigError(
-            f"scenario.name={name!r} is unknown: choose one of {', '.join(SCENARIOS)}"
-        )
-    schema = SCENARIOS[name][1]
-    check_fields(data, schema, name)
-    return name, schema(**data).validate()
+def channel_config(cfg: Mapping[str, Any] | ChannelConfig | str) -> ChannelConfig:
+    """A validated channel config from a mapping, an instance or a name."""
+    if isinstance(cfg, str):
+        cfg = load_conf("channel", cfg)
+    data = vars(cfg) if isinstance(cfg, ChannelConfig) else dict(cfg)
+    return from_mapping(ChannelConfig, data, "channel.")
 
 
 def make_env(
-    scenario_cfg: Mapping[str, Any] | str,
+    scenario_cfg: Mapping[str, Any] | ScenarioConfig | str,
     channel_cfg: Mapping[str, Any] | ChannelConfig | str | None = None,
     num_envs: int = 1,
     device: str | torch.device = "cpu",
     seed: int | None = 0,
     dtype: torch.dtype = torch.float32,
 ) -> TransformedEnv:
-    """The scenario env with its channel, an ``InitTracker`` and per-group ``RewardSum``.
+    """The scenario's env with its channel, an ``InitTracker`` and per-group ``RewardSum``.
 
-    ``scenario_cfg`` / ``channel_cfg``: a config mapping or the name of a file in ``conf/``.
-    A binary channel (BSC) makes the env deliver its messages as bits.
+    ``channel_cfg=None`` gives the scenario's default channel. A binary channel (BSC) makes the
+    env deliver its messages as bits.
     """
-    if isinstance(scenario_cfg, str):
-        scenario_cfg = load_conf("scenario", scenario_cfg)
-    name, cfg = scenario_config(scenario_cfg)
-    env_cls, _, default_channel = SCENARIOS[name]
-    if channel_cfg is None:
-        channel_cfg = default_channel
-    if isinstance(channel_cfg, str):
-        channel_cfg = load_conf("channel", channel_cfg)
-    channel = make_channel(channel_cfg)
-    kwargs = {f.name: getattr(cfg, f.name) for f in fields(cfg)}
-    base = env_cls(
-        num_envs=num_envs, binary_messages=channel.binary, device=device, dtype=dtype, **kwargs
+    cfg = scenario_config(scenario_cfg)
+    entry = get_scenario(cfg.name)
+    transforms = []
+    binary = False
+    if entry.channel is not None:
+        channel = make_channel(channel_config(channel_cfg or entry.channel))
+        transforms.append(channel)
+        binary = channel.binary
+    elif channel_cfg is not None:
+        raise ConfigError(f"channel: scenario '{cfg.name}' has no channel")
+    base = entry.env_class().from_config(
+        cfg, num_envs=num_envs, binary_messages=binary, device=device, dtype=dtype
     )
     reward_keys = base.reward_keys
     env = TransformedEnv(
         base,
         Compose(
-            channel,
+            *transforms,
+            *base.extra_transforms(),
             InitTracker(),
             RewardSum(in_keys=reward_keys, reset_keys=["_reset"] * len(reward_keys)),
         ),

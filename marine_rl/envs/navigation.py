@@ -1,6 +1,6 @@
-"""Scenario "navigation": a speaker tells ships, by messages, which landmark to reach (SPEC §N).
+"""Scenario "navigation": a speaker tells ships, by messages, which landmark to reach.
 
-Groups (SPEC N3): ``"speaker"`` [num_envs, 1] and ``"ships"`` [num_envs, n_ships].
+Groups: ``"speaker"`` [num_envs, 1] and ``"ships"`` [num_envs, n_ships].
 
 - speaker observation: one-hot target colour of each ship, concatenated (N·M);
   speaker action: the message, k values in [-1, 1].
@@ -8,13 +8,13 @@ Groups (SPEC N3): ``"speaker"`` [num_envs, 1] and ``"ships"`` [num_envs, n_ships
   r·L/U0, then per landmark the relative bearing θ_i/π (+ to starboard) and distance d_i/D_max,
   then a one-hot ship index when N > 1; the received message is ``("ships", "message_in")``.
   ship action: [n_cmd, δ_cmd] in [-1, 1] (revolutions 0…n_max, rudder ±δ_max).
-- reward, the same team value for every agent (SPEC N4): Σ_ships of r_goal on the step a ship
+- reward, the same team value for every agent: Σ_ships of r_goal on the step a ship
   first comes within ``goal_radius`` of its target, λ_goal·distance while it has not, and 0 once
   it has arrived (a latched r_goal every step would pay a team for keeping one ship waiting just
   outside its goal while another collects; docs/scenarios.md).
 - episode: terminated when every ship has reached its target, truncated after ``max_steps``.
 
-Geometry (calibrated in docs/scenarios.md, SPEC N5): ships start side by side at the origin
+Geometry (calibrated in docs/scenarios.md): ships start side by side at the origin
 heading north (± ``heading_jitter_deg``) at ``start_speed``; landmarks lie in the forward sector
 ±``sector_deg``/2 at ``landmark_distance`` [min, max] from the start, at least
 ``min_separation`` apart (rejection sampling, batched).
@@ -26,86 +26,22 @@ position [m], heading [rad], distance to target [m], reached, wrong landmark rea
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 from tensordict import TensorDictBase
 from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 
+from marine_rl.config.scenario import NavigationConfig
+from marine_rl.config.schema import validate
 from marine_rl.dynamics.mmg import DELTA, PSI, R, X, Y
-from marine_rl.envs.base import (
-    CRUISE_SPEED,
-    ShipEnvBase,
-    angle_feature,
-    goal_reward,
-    group,
-    message_spec,
-)
-from marine_rl.envs.colregs import wrap_to_pi
-from marine_rl.errors import ConfigError, check_bools, check_range
+from marine_rl.envs.base import ShipEnvBase, angle_feature, goal_reward, group, message_spec
+from marine_rl.envs.episodes import at_end, first_episode_end, path_length, rate_summary
+from marine_rl.errors import ConfigError
+from marine_rl.maritime.colregs import wrap_to_pi
 
 _REJECTION_TRIES = 32
 _REJECTION_ROUNDS = 64  # 2048 candidates per env: default geometry accepts 8.5% of them
-
-
-@dataclass
-class NavigationConfig:
-    """Every constructor argument of :class:`ShipNavigationEnv` except the runtime ones."""
-
-    n_ships: int = 1
-    n_landmarks: int = 3
-    message_dim: int | None = None  # None: 2 for one ship, 2N otherwise (SPEC N2)
-    ship: str = "usv7"
-    control_dt: float = 3.0  # s
-    physics_dt: float = 1.5  # s: RK4 substep (benchmarks/integrator_accuracy.py)
-    compile_physics: bool = False  # torch.compile the MMG control step (costs ~1 min at start)
-    max_steps: int = 25
-    goal_radius: float = 10.0  # m
-    r_goal: float = 10.0
-    lambda_goal: float = -0.01  # per metre
-    start_speed: float = 0.6  # m/s
-    heading_jitter_deg: float = 10.0
-    sector_deg: float = 120.0
-    landmark_distance_min: float = 30.0  # m
-    landmark_distance_max: float = 50.0  # m
-    min_separation: float = 25.0  # m
-    ship_spacing: float = 15.0  # m, between ships at the start
-
-    def validate(self) -> NavigationConfig:
-        """Raise :class:`ConfigError` naming the first bad field and its allowed range."""
-        check_bools("", self)
-        check_range("n_ships", self.n_ships, 1, None)
-        check_range("n_landmarks", self.n_landmarks, 1, None)
-        if self.message_dim is not None:
-            check_range("message_dim", self.message_dim, 1, None)
-        check_range("max_steps", self.max_steps, 1, None)
-        check_range("goal_radius", self.goal_radius, 0.0, None, low_inclusive=False)
-        check_range("lambda_goal", self.lambda_goal, None, 0.0)
-        check_range("start_speed", self.start_speed, 0.0, 3.0)
-        check_range("heading_jitter_deg", self.heading_jitter_deg, 0.0, 180.0)
-        check_range("sector_deg", self.sector_deg, 0.0, 360.0, low_inclusive=False)
-        check_range("landmark_distance_min", self.landmark_distance_min, 0.0, None)
-        check_range(
-            "landmark_distance_max",
-            self.landmark_distance_max,
-            self.landmark_distance_min,
-            None,
-            low_inclusive=False,
-        )
-        check_range("min_separation", self.min_separation, 0.0, None)
-        check_range("ship_spacing", self.ship_spacing, 0.0, None)
-        for name in ("n_ships", "n_landmarks", "max_steps"):
-            if not isinstance(getattr(self, name), int):
-                raise ConfigError(f"{name}={getattr(self, name)!r} must be an integer")
-        return self
-
-    @property
-    def k(self) -> int:
-        """Message length."""
-        if self.message_dim is not None:
-            return int(self.message_dim)
-        return 2 if self.n_ships == 1 else 2 * self.n_ships
 
 
 class ShipNavigationEnv(ShipEnvBase):
@@ -126,19 +62,9 @@ class ShipNavigationEnv(ShipEnvBase):
     ):
         cfg = NavigationConfig(
             n_ships=n_ships, n_landmarks=n_landmarks, message_dim=message_dim, **options
-        ).validate()
-        self.cfg = cfg
+        )
         super().__init__(
-            num_envs=num_envs,
-            n_ships=cfg.n_ships,
-            ship=cfg.ship,
-            control_dt=cfg.control_dt,
-            physics_dt=cfg.physics_dt,
-            compile_physics=cfg.compile_physics,
-            max_steps=cfg.max_steps,
-            device=device,
-            dtype=dtype,
-            seed=seed,
+            validate(cfg, "scenario."), num_envs=num_envs, device=device, dtype=dtype, seed=seed
         )
         self.n_landmarks = cfg.n_landmarks
         self.message_dim = cfg.k
@@ -154,9 +80,10 @@ class ShipNavigationEnv(ShipEnvBase):
         self._make_specs()
 
     # ---- specs --------------------------------------------------------------------------------
-    @property
-    def ship_obs_dim(self) -> int:
-        return 5 + 2 * self.n_landmarks + (self.n_ships if self.n_ships > 1 else 0)
+    def _observation_fields(self) -> list[tuple[str, int]]:
+        fields = [("u", 1), ("v", 1), ("beta", 1), ("delta", 1), ("r", 1)]
+        fields += [("bearing", self.n_landmarks), ("distance", self.n_landmarks)]
+        return fields + ([("ship_index", self.n_ships)] if self.n_ships > 1 else [])
 
     def _make_specs(self) -> None:
         B, n, M, k = self.num_envs, self.n_ships, self.n_landmarks, self.message_dim
@@ -165,6 +92,7 @@ class ShipNavigationEnv(ShipEnvBase):
         info = Composite(
             position=Unbounded((B, n, 2), device=dev, dtype=dt),
             heading=Unbounded((B, n), device=dev, dtype=dt),
+            velocity=Unbounded((B, n, 2), device=dev, dtype=dt),
             distance=Unbounded((B, n), device=dev, dtype=dt),
             reached=Categorical(2, (B, n), dtype=torch.bool, device=dev),
             wrong_landmark_first=Categorical(2, (B, n), dtype=torch.bool, device=dev),
@@ -194,12 +122,7 @@ class ShipNavigationEnv(ShipEnvBase):
             shape=(B,),
             device=dev,
         )
-        self.reward_spec = Composite(
-            speaker=group(sp_shape, reward=Unbounded((B, 1, 1), device=dev, dtype=dt)),
-            ships=group(sh_shape, reward=Unbounded((B, n, 1), device=dev, dtype=dt)),
-            shape=(B,),
-            device=dev,
-        )
+        self.reward_spec = self._reward_specs()
         self.done_spec = self._done_specs()
 
     # ---- episodes -----------------------------------------------------------------------------
@@ -233,11 +156,9 @@ class ShipNavigationEnv(ShipEnvBase):
             f"found in the sector; lower it or widen sector_deg / landmark_distance_*"
         )
 
-    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
-        mask = self._reset_mask(tensordict)
+    def _start_episodes(self, mask: torch.Tensor) -> None:
         cfg, B, n = self.cfg, self.num_envs, self.n_ships
-        m3 = mask.view(B, 1, 1)
-        self.landmarks = torch.where(m3, self._sample_landmarks(), self.landmarks)
+        self.landmarks = torch.where(mask.view(B, 1, 1), self._sample_landmarks(), self.landmarks)
         target = torch.randint(self.n_landmarks, (B, n), generator=self.rng, device=self.device)
         self.target = torch.where(mask.view(B, 1), target, self.target)
         offsets = (
@@ -249,10 +170,6 @@ class ShipNavigationEnv(ShipEnvBase):
         self._start_ships(mask, position, heading, speed)
         self.reached = self.reached & ~mask.view(B, 1)
         self.wrong_first = self.wrong_first & ~mask.view(B, 1)
-        self.message_in = torch.where(m3, 0.0, self.message_in)
-        self.step_count = torch.where(mask, 0, self.step_count)
-        no = torch.zeros(B, dtype=torch.bool, device=self.device)
-        return self._td({**self._observe(), **self._done_td(no, no)}, self.group_sizes)
 
     def _landmark_geometry(self) -> tuple[torch.Tensor, torch.Tensor]:
         """Relative bearing [rad] and distance [m] of every landmark from every ship, [B, n, M]."""
@@ -267,18 +184,18 @@ class ShipNavigationEnv(ShipEnvBase):
         s = self.ship_state
         u, v, beta = self._speed_features()
         bearing, dist = self._landmark_geometry()
-        feats = [
-            u.unsqueeze(-1),
-            v.unsqueeze(-1),
-            angle_feature(beta).unsqueeze(-1),
-            (s[..., DELTA] / self.params.delta_max).unsqueeze(-1),
-            (s[..., R] * self.params.L / CRUISE_SPEED).unsqueeze(-1),
-            angle_feature(bearing),
-            dist / self._distance_scale,
-        ]
-        if n > 1:
-            feats.append(torch.eye(n, device=self.device, dtype=self.dtype).expand(B, n, n))
-        ship_obs = torch.cat(feats, dim=-1)
+        ship_obs = self._pack(
+            {
+                "u": u,
+                "v": v,
+                "beta": angle_feature(beta),
+                "delta": s[..., DELTA] / self.params.delta_max,
+                "r": s[..., R] * self.params.L / self.cruise_speed,
+                "bearing": angle_feature(bearing),
+                "distance": dist / self._distance_scale,
+                "ship_index": torch.eye(n, device=self.device, dtype=self.dtype).expand(B, n, n),
+            }
+        )
         speaker_obs = F.one_hot(self.target, M).to(self.dtype).reshape(B, 1, n * M)
         target_dist = dist.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
         return {
@@ -289,6 +206,7 @@ class ShipNavigationEnv(ShipEnvBase):
                 "info": {
                     "position": s[..., X : Y + 1],
                     "heading": s[..., PSI],
+                    "velocity": self._velocity(),
                     "distance": target_dist,
                     "reached": self.reached,
                     "wrong_landmark_first": self.wrong_first,
@@ -297,31 +215,43 @@ class ShipNavigationEnv(ShipEnvBase):
             "state": torch.cat((speaker_obs.reshape(B, -1), ship_obs.reshape(B, -1)), dim=-1),
         }
 
-    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        B, n = self.num_envs, self.n_ships
-        message = self._checked(tensordict, ("speaker", "action"))
-        ship_action = self._checked(tensordict, ("ships", "action"))
-        delta_cmd, n_cmd = self._commands(ship_action)
-        self._advance_ships(delta_cmd, n_cmd)
-        self.step_count = self.step_count + 1
-
-        sent = message.clamp(-1.0, 1.0).expand(B, n, self.message_dim)
+    def _deliver_messages(self, actions: dict[str, torch.Tensor]) -> None:
+        sent = actions["speaker"].clamp(-1.0, 1.0).expand(self.num_envs, self.n_ships, -1)
         self.message_in = (sent > 0).to(self.dtype) if self.binary_messages else sent
+
+    def _advance_episode(self, before: dict[str, torch.Tensor]) -> torch.Tensor:
         _, dist = self._landmark_geometry()
         within = dist < self.cfg.goal_radius  # [B, n, M]
         on_target = within.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
         wrong = within.any(-1) & ~on_target
         self.wrong_first = self.wrong_first | (wrong & ~self.reached)
-        before = self.reached
+        reached_before = self.reached
         self.reached = self.reached | on_target
         target_dist = dist.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
-        per_ship = goal_reward(
-            before, self.reached, target_dist, self.cfg.r_goal, self.cfg.lambda_goal
+        return goal_reward(
+            reached_before, self.reached, target_dist, self.cfg.r_goal, self.cfg.lambda_goal
         )
-        team = per_ship.sum(-1, keepdim=True)  # [B, 1]
-        terminated = self.reached.all(-1)
-        truncated = self.step_count >= self.max_steps
-        out = self._observe()
-        out["speaker"]["reward"] = team.unsqueeze(-1)
-        out["ships"]["reward"] = team.unsqueeze(-1).expand(B, n, 1)
-        return self._td({**out, **self._done_td(terminated, truncated)}, self.group_sizes)
+
+    def _terminated(self) -> torch.Tensor:
+        return self.reached.all(-1)
+
+    # ---- metrics ------------------------------------------------------------------------------
+    def episode_metrics(self, rollout: TensorDictBase) -> dict[str, torch.Tensor]:
+        """Per-episode tensors of each env's first episode in ``rollout [E, T]``."""
+        end = first_episode_end(rollout)
+        info = rollout.get(("next", "ships", "info"))
+        return {
+            "steps": (end + 1).to(torch.float32),
+            "final_distance": at_end(info.get("distance"), end),
+            "path_length": path_length(rollout, end),
+            "success": at_end(info.get("reached"), end).all(-1),
+            "wrong_landmark_first": at_end(info.get("wrong_landmark_first"), end).any(-1),
+        }
+
+    @staticmethod
+    def summarize(per_episode: dict[str, torch.Tensor]) -> dict:
+        """The evaluation JSON of :meth:`episode_metrics`' tensors."""
+        return {
+            **rate_summary(per_episode),
+            "wrong_landmark_first_rate": float(per_episode["wrong_landmark_first"].float().mean()),
+        }

@@ -6,8 +6,9 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from marine_rl.algos.maddpg import MADDPG, MADDPGConfig, group_dims
 from marine_rl.algos.networks import GumbelMessageHead
-from marine_rl.envs.factory import load_conf, make_env
-from marine_rl.train import train
+from marine_rl.envs import make_env
+from marine_rl.resources import load_conf
+from marine_rl.experiment import train
 
 
 def _batch(env, steps=6):
@@ -148,7 +149,7 @@ def _untrained(scenario: str, tmp_path) -> dict:
     from marine_rl.train import build_components
 
     run, _, _, algo = build_components(algo_raw, eval_episodes=400)
-    from marine_rl.evaluate import evaluate_policy
+    from marine_rl.experiment import evaluate_policy
 
     env = make_env(scenario, None, num_envs=400, seed=run.experiment.eval_seed + 1)
     summary, _, _ = evaluate_policy(env, algo.policy, scenario, run.experiment.eval_seed + 1)

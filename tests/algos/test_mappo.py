@@ -9,7 +9,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from marine_rl.algos import ALGOS, make_algo
 from marine_rl.algos.mappo import MAPPO, MAPPOConfig
-from marine_rl.envs.factory import load_conf, make_env
+from marine_rl.envs import make_env
+from marine_rl.resources import load_conf
 from marine_rl.errors import ConfigError
 
 SMALL = {"epochs": 2, "minibatch_size": 100}
@@ -122,7 +123,7 @@ def test_policy_deterministic_is_tanh_of_loc_and_state_round_trip():
 
 
 def test_smoke_training_writes_eval(tmp_path):
-    from marine_rl.train import train
+    from marine_rl.experiment import train
 
     raw = {
         "seed": 0,

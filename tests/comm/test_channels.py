@@ -25,7 +25,9 @@ from marine_rl.comm import (
     PerfectChannel,
     make_channel,
 )
+from marine_rl.config.schema import validate
 from marine_rl.errors import ConfigError
+from marine_rl.resources import load_conf
 
 CONF = pathlib.Path(__file__).resolve().parents[2] / "conf" / "channel"
 KEY = ("ships", "message_in")
@@ -436,10 +438,13 @@ def test_channel_on_cuda():
         (lambda: AWGNChannel(snr_db=math.nan), "channel.snr_db"),
         (lambda: AWGNChannel(snr_db=10.0, sigma2=0.1), "channel.snr_db / channel.sigma2"),
         (lambda: AWGNChannel(), "channel.snr_db / channel.sigma2"),
-        (lambda: make_channel({"name": "bsc", "p_e": 2}), "channel.p_e=2.0"),
+        (
+            lambda: make_channel({"name": "bsc", "p_e": 2}),
+            "channel.p_e=2 is out of range: allowed [0, 1]",
+        ),
         (lambda: make_channel({"name": "bsc"}), "channel.p_e is required"),
         (lambda: make_channel({"name": "awgn", "p_e": 0.1, "snr_db": 3}), "channel.p_e"),
-        (lambda: make_channel({"name": "bsc", "pe": 0.1}), "channel.pe is not a channel field"),
+        (lambda: make_channel({"name": "bsc", "pe": 0.1}), "channel.pe is not a field of channel"),
         (lambda: PerfectChannel(seed=1.5), "channel.seed"),
     ],
 )
@@ -468,9 +473,11 @@ def test_unknown_channel_name_lists_choices():
     ],
 )
 def test_yaml_configs_build_their_channel(name, cls, params):
-    data = yaml.safe_load((CONF / f"{name}.yaml").read_text())
+    # the YAML files are thin: a Hydra defaults list naming the schema, then the values
+    assert yaml.safe_load((CONF / f"{name}.yaml").read_text())["defaults"][0] == "channel_schema"
+    data = load_conf("channel", name)
     assert data["name"] == name
-    channel = make_channel(ChannelConfig(**data).validate())
+    channel = make_channel(validate(ChannelConfig(**data), "channel."))
     assert type(channel) is cls
     for attr, value in params.items():
         assert math.isclose(getattr(channel, attr), value, rel_tol=1e-12)

@@ -7,14 +7,14 @@ import torch
 
 from marine_rl.dynamics.maneuvers import REFERENCE_DT, turning_circle, zigzag
 from marine_rl.dynamics.params import ShipParams
-from marine_rl.envs.factory import load_conf
+from marine_rl.config.registry import get_scenario
 
 
 @pytest.mark.parametrize("scenario", ["navigation", "collision"])
 def test_training_substeps_match_the_fine_reference_within_2_percent(scenario):
-    conf = load_conf("scenario", scenario)
-    params = ShipParams.load(conf["ship"])
-    h = conf["control_dt"] / math.ceil(conf["control_dt"] / conf["physics_dt"] - 1e-9)
+    conf = get_scenario(scenario).config()  # the scenario's defaults
+    params = ShipParams.load(conf.ship)
+    h = conf.control_dt / math.ceil(conf.control_dt / conf.physics_dt - 1e-9)
     assert h > 1.0  # the point: a few long substeps, not the 0.05 s reference
     for run in (
         lambda dt, dtype: turning_circle(params, 35.0, dt=dt, dtype=dtype).summary(),

@@ -10,7 +10,7 @@ from torchrl.envs.utils import check_env_specs, step_mdp
 from marine_rl.algos.pid import PIDPolicy
 from marine_rl.dynamics.mmg import DELTA, PSI, N, R, U, V
 from marine_rl.envs.collision import OBS_DIM, ShipCollisionEnv
-from marine_rl.envs.colregs import Encounter, wrap_to_pi
+from marine_rl.maritime.colregs import Encounter, wrap_to_pi
 from marine_rl.errors import ConfigError
 
 SHIPS = ("ships", "observation")

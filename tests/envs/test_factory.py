@@ -6,7 +6,8 @@ from torchrl.data import Binary
 from torchrl.envs.utils import check_env_specs, step_mdp
 
 from marine_rl.comm import AWGNChannel, BinarySymmetricChannel, PerfectChannel
-from marine_rl.envs.factory import load_conf, make_env, scenario_config
+from marine_rl.envs.factory import make_env, scenario_config
+from marine_rl.resources import load_conf
 from marine_rl.errors import ConfigError
 
 SCENARIOS = ["navigation", "collision"]

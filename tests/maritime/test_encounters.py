@@ -5,19 +5,22 @@ import math
 import pytest
 import torch
 
-from marine_rl.envs.colregs import Encounter, classify_encounter, heading_vector
-from marine_rl.envs.encounters import (
-    EncounterConfig,
+from marine_rl.config.scenario import EncounterConfig
+from marine_rl.config.schema import validate
+from marine_rl.errors import ConfigError
+from marine_rl.maritime.colregs import Encounter, classify_encounter, heading_vector
+from marine_rl.maritime.encounters import (
     EncounterSample,
     sample_encounters,
+    sample_fleet,
     straight_line_min_distance,
 )
-from marine_rl.errors import ConfigError
 
 N = 30_000
 COLLISION_DISTANCE = 7.0  # L = 2·S_r (SPEC A4)
 EPISODE_S = 140.0  # 40 control steps of 3.5 s (SPEC D4)
 TYPES = (Encounter.HEAD_ON, Encounter.CROSSING, Encounter.OVERTAKING)
+SPEED = 1.179  # m/s: the usv7 cruise speed (the env passes the ship's; the config default is None)
 
 
 def classify(s: EncounterSample):
@@ -30,12 +33,12 @@ def classify(s: EncounterSample):
 @pytest.fixture(scope="module")
 def sample64() -> EncounterSample:
     return sample_encounters(
-        EncounterConfig(), (N,), torch.Generator().manual_seed(0), dtype=torch.float64
+        EncounterConfig(speed=SPEED), (N,), torch.Generator().manual_seed(0), dtype=torch.float64
     )
 
 
 def test_shapes_and_dtypes():
-    s = sample_encounters(EncounterConfig(), (4, 3), torch.Generator().manual_seed(0))
+    s = sample_encounters(EncounterConfig(speed=SPEED), (4, 3), torch.Generator().manual_seed(0))
     assert s.batch_size == torch.Size([4, 3])
     assert s.position.shape == s.goal.shape == (4, 3, 2, 2)
     assert s.heading.shape == s.speed.shape == s.rev_fraction.shape == s.radius.shape == (4, 3, 2)
@@ -48,7 +51,7 @@ def test_shapes_and_dtypes():
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_classifier_agrees_and_frequencies_match_weights(dtype):
-    s = sample_encounters(EncounterConfig(), (N,), torch.Generator().manual_seed(0), dtype=dtype)
+    s = sample_encounters(EncounterConfig(speed=SPEED), (N,), torch.Generator().manual_seed(0), dtype=dtype)
     lab = classify(s).encounter
     # the sampler's types are the types the COLREGs classifier assigns to the initial geometry
     assert torch.equal(lab, s.encounter)
@@ -61,7 +64,9 @@ def test_classifier_agrees_and_frequencies_match_weights(dtype):
 
 
 def test_unequal_weights():
-    cfg = EncounterConfig(weight_head_on=0.5, weight_crossing=0.0, weight_overtaking=2.0)
+    cfg = EncounterConfig(
+        speed=SPEED, weight_head_on=0.5, weight_crossing=0.0, weight_overtaking=2.0
+    )
     s = sample_encounters(cfg, (N,), torch.Generator().manual_seed(1), dtype=torch.float64)
     freq = torch.bincount(classify(s).encounter, minlength=4).double() / N
     # p = 0.2 and 0.8: σ = 0.23 points
@@ -98,7 +103,7 @@ def test_bow_crossing_occurs(sample64):
 
 
 def test_geometry(sample64):
-    s, cfg = sample64, EncounterConfig()
+    s, cfg = sample64, EncounterConfig(speed=SPEED)
     dist = torch.linalg.vector_norm(s.position - s.meeting_point.unsqueeze(-2), dim=-1)
     assert torch.allclose(dist, s.radius)
     assert bool((s.radius >= cfg.r1 - 1e-9).all()) and bool((s.radius <= cfg.r2 + 1e-9).all())
@@ -131,7 +136,7 @@ def test_geometry(sample64):
 
 
 def test_reproducible():
-    cfg = EncounterConfig()
+    cfg = EncounterConfig(speed=SPEED)
     a = sample_encounters(cfg, (64,), torch.Generator().manual_seed(7))
     b = sample_encounters(cfg, (64,), torch.Generator().manual_seed(7))
     c = sample_encounters(cfg, (64,), torch.Generator().manual_seed(8))
@@ -174,13 +179,26 @@ def test_straight_line_min_distance_by_hand():
     ],
 )
 def test_config_validation(kwargs, field):
-    cfg = EncounterConfig(**kwargs)
-    with pytest.raises(ConfigError, match=field) as info:
-        cfg.validate()
+    cfg = EncounterConfig(**{"speed": SPEED, **kwargs})
+    with pytest.raises(ConfigError, match=rf"^scenario\.{field}") as info:
+        validate(cfg, "scenario.")
     assert "\n" not in str(info.value) and "allowed" in str(info.value)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=field):
         sample_encounters(cfg, (2,))
 
 
 def test_default_config_is_valid():
-    assert EncounterConfig().validate() == EncounterConfig()
+    assert validate(EncounterConfig(), "scenario.") == EncounterConfig()
+    assert validate(EncounterConfig(speed=SPEED), "scenario.") == EncounterConfig(speed=SPEED)
+
+
+def test_sampler_needs_a_speed():
+    # speed None means "the ship's cruise speed": the env fills it in, the sampler cannot
+    assert EncounterConfig().speed is None
+    for sample in (
+        lambda: sample_encounters(EncounterConfig(), (2,)),
+        lambda: sample_fleet(EncounterConfig(), 3, (2,)),
+    ):
+        with pytest.raises(ConfigError, match=r"scenario\.speed") as info:
+            sample()
+        assert "\n" not in str(info.value)

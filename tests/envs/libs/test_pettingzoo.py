@@ -10,7 +10,7 @@ from gymnasium.spaces import Box
 from pettingzoo.test import parallel_api_test
 
 from marine_rl.comm import AWGNChannel, BlockedChannel
-from marine_rl.envs.pettingzoo import ShipParallelEnv
+from marine_rl.envs.libs.pettingzoo import ShipParallelEnv
 
 
 @pytest.mark.parametrize(

@@ -1,4 +1,4 @@
-"""Checkpoints: everything to resume a run, written atomically, read without pickle (SPEC L7).
+"""Checkpoints: everything to resume a run, written atomically, read without pickle.
 
 A checkpoint is a ``torch.save`` of plain containers (dicts, lists, numbers, strings, tensors),
 so it loads with ``torch.load(weights_only=True)``: no code runs on load. It holds the algorithm

@@ -1,4 +1,4 @@
-"""The standard benchmark: mpe2's ``simple_speaker_listener_v4`` through TorchRL (SPEC E4).
+"""The standard benchmark: mpe2's ``simple_speaker_listener_v4`` through TorchRL.
 
 ``+scenario=mpe_speaker_listener`` trains our algorithms on the MPE cooperative-communication task
 of the MADDPG paper (Lowe et al. 2017, ≈ 84% target reach for MADDPG), so our MADDPG can be checked
@@ -24,82 +24,35 @@ TorchRL's ``PettingZooWrapper`` and batched with a ``SerialEnv``:
   ``set_state``), which the training checkpoint stores so a resumed run draws the same episodes.
 
 Success ("target reach") is a final listener–goal distance below ``reach_distance``, the distance
-being sqrt(−reward) at the last step (:func:`marine_rl.metrics.episode_metrics`).
+being sqrt(−reward) at the last step (:meth:`MPESerialEnv.episode_metrics`).
 """
 
 from __future__ import annotations
 
-import os
 import warnings
-from collections.abc import Mapping
-from dataclasses import dataclass
 from functools import partial
-from typing import Any
 
 import torch
+from mpe2 import simple_speaker_listener_v4
+from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite
-from torchrl.envs import (
-    ActionScaling,
-    Compose,
-    InitTracker,
-    PettingZooWrapper,
-    RewardSum,
-    SerialEnv,
-    Transform,
-    TransformedEnv,
-)
+from torchrl.envs import ActionScaling, PettingZooWrapper, SerialEnv, Transform
 
-from marine_rl.errors import ConfigError, check_fields, check_range
+from marine_rl.config.scenario import MPESpeakerListenerConfig
+from marine_rl.config.schema import validate
+from marine_rl.envs.episodes import at_end, first_episode_end, rate, team_reward_group
 
-SCENARIO_NAME = "mpe_speaker_listener"
 GROUPS = ("speaker", "listener")
 
 #: Entity radii set in mpe2's ``simple_speaker_listener.Scenario.make_world``.
 LISTENER_SIZE = 0.075
 LANDMARK_SIZE = 0.04
-#: Default success radius: the listener's disc touches the goal landmark's disc.
-DEFAULT_REACH_DISTANCE = LISTENER_SIZE + LANDMARK_SIZE
 
 
-LISTENER_ACTIONS = ("xy", "mpe")
-
-
-@dataclass
-class MPESpeakerListenerConfig:
-    """Fields of ``conf/scenario/mpe_speaker_listener.yaml`` (besides ``name``)."""
-
-    max_cycles: int = 25  # steps per episode (mpe2's default; the MADDPG paper's episode length)
-    reach_distance: float = DEFAULT_REACH_DISTANCE  # success: final distance below this
-    # "xy": the listener acts with its force (x, y) in [-1, 1]^2 (:class:`PlanarMoveAction`);
-    # "mpe": mpe2's own 5 values [no-op, -x, +x, -y, +y], rescaled to [-1, 1]
-    listener_action: str = "xy"
-
-    def validate(self) -> MPESpeakerListenerConfig:
-        """Raise :class:`ConfigError` naming the first bad field and its allowed range."""
-        if self.listener_action not in LISTENER_ACTIONS:
-            raise ConfigError(
-                f"scenario.listener_action={self.listener_action!r}: choose one of "
-                f"{', '.join(LISTENER_ACTIONS)}"
-            )
-        if isinstance(self.max_cycles, bool) or not isinstance(self.max_cycles, int):
-            raise ConfigError(f"scenario.max_cycles={self.max_cycles!r} must be an integer >= 1")
-        check_range("scenario.max_cycles", self.max_cycles, 1, None)
-        if isinstance(self.reach_distance, bool) or not isinstance(
-            self.reach_distance, int | float
-        ):
-            raise ConfigError(f"scenario.reach_distance={self.reach_distance!r} must be a number")
-        check_range("scenario.reach_distance", self.reach_distance, 0.0, None, low_inclusive=False)
-        return self
-
-
-def mpe_config(cfg: Mapping[str, Any]) -> MPESpeakerListenerConfig:
-    """Validate a scenario mapping (``name`` + fields) into :class:`MPESpeakerListenerConfig`."""
-    data = dict(cfg)
-    name = data.pop("name", SCENARIO_NAME)
-    if name != SCENARIO_NAME:
-        raise ConfigError(f"scenario.name={name!r}: this schema is for '{SCENARIO_NAME}'")
-    check_fields(data, MPESpeakerListenerConfig, SCENARIO_NAME)
-    return MPESpeakerListenerConfig(**data).validate()
+def mpe_distance(td: TensorDictBase) -> torch.Tensor:
+    """Listener–goal distance after each step of a speaker–listener rollout: sqrt(−r) [...]."""
+    reward = td.get(("next", team_reward_group(td), "reward"))[..., 0, 0]
+    return reward.neg().clamp_min(0.0).sqrt()
 
 
 class _MPEWrapper(PettingZooWrapper):
@@ -176,9 +129,6 @@ class PlanarMoveAction(Transform):
 
 
 def _make_wrapper(max_cycles: int) -> PettingZooWrapper:
-    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-    from mpe2 import simple_speaker_listener_v4
-
     pz_env = simple_speaker_listener_v4.parallel_env(max_cycles=max_cycles, continuous_actions=True)
     # We never render: drop the 700×700 pygame surface every mpe2 env allocates (≈ 2 MB each,
     # 2 GB for a 1000-episode evaluation). With it gone, ``close()`` also skips ``pygame.quit()``.
@@ -212,61 +162,77 @@ class _NumpyGenerators:
 
 
 class MPESerialEnv(SerialEnv):
-    """``num_envs`` mpe2 speaker–listener envs in one process, with the attributes our training
-    loop reads from ``env.base_env``: ``max_steps``, ``reach_distance`` and ``rng``."""
+    """``num_envs`` mpe2 speaker–listener envs in one process, with the attributes the training
+    loop reads from ``env.base_env`` (``max_steps``, ``reach_distance``, ``rng``) and the
+    scenario hooks of :func:`marine_rl.envs.make_env` and the evaluation."""
 
     def __init__(
         self,
         num_envs: int,
         max_cycles: int = 25,
-        reach_distance: float = DEFAULT_REACH_DISTANCE,
+        reach_distance: float = LISTENER_SIZE + LANDMARK_SIZE,
+        listener_action: str = "xy",
         device: str | torch.device = "cpu",
     ):
         super().__init__(num_envs, partial(_make_wrapper, max_cycles), device=device)
         self.max_steps = int(max_cycles)
         self.reach_distance = float(reach_distance)
+        self.listener_action = listener_action
+
+    @classmethod
+    def from_config(
+        cls,
+        cfg: MPESpeakerListenerConfig,
+        *,
+        num_envs: int = 1,
+        binary_messages: bool = False,
+        device: str | torch.device = "cpu",
+        dtype: torch.dtype = torch.float32,
+        seed: int | None = None,
+    ) -> MPESerialEnv:
+        """The batched env of a validated scenario config (no channel: messages are part of the
+        listener's observation)."""
+        validate(cfg, "scenario.")
+        return cls(num_envs, cfg.max_cycles, cfg.reach_distance, cfg.listener_action, device)
 
     @property
     def rng(self) -> _NumpyGenerators:
         return _NumpyGenerators(self)
 
+    @property
+    def reward_keys(self) -> list:
+        return [(g, "reward") for g in GROUPS]
 
-def make_mpe_env(
-    scenario_cfg: Mapping[str, Any] | None = None,
-    num_envs: int = 1,
-    device: str | torch.device = "cpu",
-    seed: int | None = 0,
-) -> TransformedEnv:
-    """The batched speaker–listener env with action rescaling, ``InitTracker`` and ``RewardSum``.
+    def extra_transforms(self) -> list[Transform]:
+        """The actions rescaled from our actors' [-1, 1] to mpe2's."""
+        actions = [ActionScaling(in_keys_inv=[("speaker", "action")])]
+        if self.listener_action == "xy":
+            actions.append(PlanarMoveAction(("listener", "action")))
+        else:
+            actions.append(ActionScaling(in_keys_inv=[("listener", "action")]))
+        return actions
 
-    ``scenario_cfg``: the ``mpe_speaker_listener`` scenario mapping (``None``: the defaults).
-    """
-    cfg = mpe_config(scenario_cfg or {})
-    base = MPESerialEnv(num_envs, cfg.max_cycles, cfg.reach_distance, device=device)
-    reward_keys = [(g, "reward") for g in GROUPS]
-    actions = [ActionScaling(in_keys_inv=[("speaker", "action")])]
-    if cfg.listener_action == "xy":
-        actions.append(PlanarMoveAction(("listener", "action")))
-    else:
-        actions.append(ActionScaling(in_keys_inv=[("listener", "action")]))
-    env = TransformedEnv(
-        base,
-        Compose(
-            *actions,
-            InitTracker(),
-            RewardSum(in_keys=reward_keys, reset_keys=["_reset"] * len(reward_keys)),
-        ),
-    )
-    if seed is not None:
-        env.set_seed(seed)
-    return env
+    def episode_metrics(self, rollout: TensorDictBase) -> dict[str, torch.Tensor]:
+        """Steps, final listener–goal distance and target reach of each env's first episode."""
+        end = first_episode_end(rollout)
+        final = at_end(mpe_distance(rollout), end)
+        return {
+            "steps": (end + 1).to(torch.float32),
+            "final_distance": final,
+            "success": final < self.reach_distance,
+        }
+
+    def summarize(self, per_episode: dict[str, torch.Tensor]) -> dict:
+        """Target reach with its interval and the final distance."""
+        success = rate(per_episode["success"])
+        return {
+            "episodes": success["n"],
+            "success_rate": success["rate"],
+            "success_ci95": success["ci95"],
+            "final_distance_mean": float(per_episode["final_distance"].mean()),
+            "final_distance_median": float(per_episode["final_distance"].median()),
+            "reach_distance": self.reach_distance,
+        }
 
 
-__all__ = [
-    "DEFAULT_REACH_DISTANCE",
-    "MPESerialEnv",
-    "MPESpeakerListenerConfig",
-    "PlanarMoveAction",
-    "make_mpe_env",
-    "mpe_config",
-]
+__all__ = ["MPESerialEnv", "PlanarMoveAction", "mpe_distance"]

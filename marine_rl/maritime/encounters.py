@@ -1,4 +1,4 @@
-"""Encounter sampler of the "collision" scenario (SPEC §A2, paper §4.2 and Fig. 4b, d).
+"""Encounter sampler of the "collision" scenario (paper §4.2 and Fig. 4b, d).
 
 Two ships start between the circles of radii R1 < R2 around the meeting point P (the origin),
 heading so that their straight-line courses pass P (within ``heading_jitter_deg``); goals lie
@@ -24,80 +24,15 @@ Config angles are in degrees (config edge); everything returned is SI (m, s, rad
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 from tensordict import tensorclass
 from torch import Tensor
 
-from marine_rl.envs.colregs import Encounter, cpa, heading_vector, wrap_to_pi
-from marine_rl.errors import ConfigError, check_range
-
-#: Cruise speed of the ``usv7`` hull at its self-propulsion point (SPEC D6) [m/s].
-CRUISE_SPEED = 1.179
-
-
-@dataclass
-class EncounterConfig:
-    """Geometry of the encounter sampler (see module docstring); lengths [m], speeds [m/s]."""
-
-    r1: float = 45.0
-    r2: float = 90.0
-    weight_head_on: float = 1.0
-    weight_crossing: float = 1.0
-    weight_overtaking: float = 1.0
-    speed: float = CRUISE_SPEED
-    overtaken_speed_ratio_min: float = 0.55
-    overtaken_speed_ratio_max: float = 0.7
-    goal_distance: float = 30.0
-    radius_jitter: float = 4.0
-    bow_crossing_prob: float = 0.25
-    heading_jitter_deg: float = 1.0
-    head_on_jitter_deg: float = 3.0
-    crossing_course_min_deg: float = 45.0
-    crossing_course_max_deg: float = 135.0
-    overtaking_course_jitter_deg: float = 10.0
-
-    def validate(self) -> EncounterConfig:
-        """Raise :class:`ConfigError` naming the first bad field and its allowed range."""
-        check_range("r1", self.r1, 0.0, None, low_inclusive=False)
-        check_range("r2", self.r2, self.r1, None, low_inclusive=False)
-        weights = ("weight_head_on", "weight_crossing", "weight_overtaking")
-        for name in weights:
-            check_range(name, getattr(self, name), 0.0, None)
-        if sum(getattr(self, name) for name in weights) <= 0.0:
-            raise ConfigError(f"{', '.join(weights)} are all 0: allowed >= 0 with at least one > 0")
-        check_range("speed", self.speed, 0.0, None, low_inclusive=False)
-        check_range("goal_distance", self.goal_distance, 0.0, None)
-        check_range("radius_jitter", self.radius_jitter, 0.0, self.r2 - self.r1)
-        check_range("bow_crossing_prob", self.bow_crossing_prob, 0.0, 1.0)
-        check_range("heading_jitter_deg", self.heading_jitter_deg, 0.0, 5.0)
-        check_range("head_on_jitter_deg", self.head_on_jitter_deg, 0.0, 5.0)
-        check_range("crossing_course_min_deg", self.crossing_course_min_deg, 10.0, 170.0)
-        check_range(
-            "crossing_course_max_deg",
-            self.crossing_course_max_deg,
-            self.crossing_course_min_deg,
-            170.0,
-        )
-        check_range("overtaking_course_jitter_deg", self.overtaking_course_jitter_deg, 0.0, 20.0)
-        check_range(
-            "overtaken_speed_ratio_max",
-            self.overtaken_speed_ratio_max,
-            0.0,
-            1.0,
-            low_inclusive=False,
-            high_inclusive=False,
-        )
-        if self.weight_overtaking > 0.0:
-            # the overtaken ship starts at ρ·R + jitter ≥ R1 with R ≤ R2
-            check_range(
-                "overtaken_speed_ratio_min",
-                self.overtaken_speed_ratio_min,
-                (self.r1 + self.radius_jitter) / self.r2,
-                self.overtaken_speed_ratio_max,
-            )
-        return self
+from marine_rl.config.scenario import EncounterConfig
+from marine_rl.config.schema import validate
+from marine_rl.errors import ConfigError
+from marine_rl.maritime.colregs import Encounter, cpa, heading_vector, wrap_to_pi
 
 
 @tensorclass
@@ -119,6 +54,14 @@ class EncounterSample:
     meeting_point: Tensor
     radius: Tensor
     encounter: Tensor
+
+
+def _speed(cfg: EncounterConfig) -> float:
+    """The straight-line speed [m/s] of a validated config (the env gives the cruise speed)."""
+    validate(cfg, "scenario.")
+    if cfg.speed is None:
+        raise ConfigError("scenario.speed=None: give the sampler a speed (the ship's cruise speed)")
+    return cfg.speed
 
 
 def _uniform(
@@ -143,7 +86,7 @@ def sample_encounters(
     """Draw ``batch_shape`` two-ship encounters (module docstring). ``generator`` must live on
     ``device``; the same generator state gives the same samples.
     """
-    cfg.validate()
+    speed = _speed(cfg)
     shape = (batch_shape,) if isinstance(batch_shape, int) else tuple(batch_shape)
     ship_shape = (*shape, 2)
 
@@ -212,7 +155,7 @@ def sample_encounters(
         position=position,
         heading=heading,
         goal=goal,
-        speed=cfg.speed * ratio,
+        speed=speed * ratio,
         rev_fraction=ratio,
         meeting_point=meeting_point,
         radius=radius,
@@ -253,14 +196,14 @@ def sample_fleet(
 ) -> EncounterSample:
     """``n_ships`` ≥ 2 ships converging on P; for two ships exactly :func:`sample_encounters`.
 
-    For more ships (SPEC A1, X11) each ship starts at a bearing φ_i = φ₀ + 2πi/N (± a third of
+    For more ships each ship starts at a bearing φ_i = φ₀ + 2πi/N (± a third of
     the spacing) from P, at a distance drawn around a common radius (± ``radius_jitter``) in
     [R1, R2], heading for P; goals lie ``goal_distance`` beyond P. Encounter types then follow
     from the geometry (the env classifies every pair); ``encounter`` is NONE here.
     """
     if n_ships == 2:
         return sample_encounters(cfg, batch_shape, generator, device, dtype)
-    cfg.validate()
+    speed = _speed(cfg)
     shape = (batch_shape,) if isinstance(batch_shape, int) else tuple(batch_shape)
 
     def uni(low: float | Tensor, high: float | Tensor, sh: tuple[int, ...]) -> Tensor:
@@ -284,7 +227,7 @@ def sample_fleet(
         position=position,
         heading=heading,
         goal=goal,
-        speed=cfg.speed * ones,
+        speed=speed * ones,
         rev_fraction=ones,
         meeting_point=torch.zeros((*shape, 2), device=device, dtype=dtype),
         radius=radius,

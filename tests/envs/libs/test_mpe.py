@@ -10,13 +10,13 @@ pytest.importorskip("mpe2")
 
 from torchrl.envs.utils import check_env_specs
 
-from marine_rl.checkpoint import load_checkpoint
-from marine_rl.config import build_run_config
-from marine_rl.envs.factory import load_conf
-from marine_rl.envs.mpe import DEFAULT_REACH_DISTANCE, make_mpe_env, mpe_config
+from marine_rl.experiment.checkpoint import load_checkpoint
+from marine_rl.config.run import build_run_config
+from marine_rl.resources import load_conf
+from marine_rl.envs.libs.mpe import DEFAULT_REACH_DISTANCE, make_mpe_env, mpe_config
 from marine_rl.errors import ConfigError
 from marine_rl.metrics import episode_metrics, summarize
-from marine_rl.train import train
+from marine_rl.experiment import train
 
 SCENARIO = "mpe_speaker_listener"
 

@@ -5,7 +5,7 @@ import math
 import pytest
 import torch
 
-from marine_rl.envs.colregs import (
+from marine_rl.maritime.colregs import (
     Encounter,
     classify_encounter,
     classify_pairwise,

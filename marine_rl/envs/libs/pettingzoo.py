@@ -1,4 +1,4 @@
-"""A PettingZoo ``ParallelEnv`` view of one ship env (SPEC E2), for users of other frameworks.
+"""A PettingZoo ``ParallelEnv`` view of one ship env, for users of other frameworks.
 
 :class:`ShipParallelEnv` builds the TorchRL env of a scenario with ``num_envs=1`` and talks numpy
 and gymnasium spaces (float32 :class:`~gymnasium.spaces.Box`) to the outside:
@@ -37,10 +37,8 @@ from torchrl.data import Binary, Bounded, TensorSpec
 from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.transforms import Transform
 
-from marine_rl.envs.collision import ShipCollisionEnv
-from marine_rl.envs.navigation import ShipNavigationEnv
-
-SCENARIOS: dict[str, type] = {"navigation": ShipNavigationEnv, "collision": ShipCollisionEnv}
+from marine_rl.config.registry import get_scenario
+from marine_rl.envs.base import ShipEnvBase
 
 
 def _bounds(spec: TensorSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -68,7 +66,7 @@ class ShipParallelEnv(ParallelEnv):
     Args:
         scenario: ``"navigation"`` or ``"collision"``.
         render_mode: ``None`` or ``"rgb_array"`` (:meth:`render` returns an ``[H, W, 3]`` uint8
-            top view of the episode so far, drawn by :mod:`marine_rl.envs.render`).
+            top view of the episode so far, drawn by :mod:`marine_rl.viz`).
         channel: optional channel transform appended to the env (default: perfect channel).
         **kwargs: passed to the env constructor (``n_ships``, ``seed``, ``max_steps``, …);
             ``num_envs`` is always 1.
@@ -89,8 +87,9 @@ class ShipParallelEnv(ParallelEnv):
         channel: Transform | None = None,
         **kwargs: Any,
     ):
-        if scenario not in SCENARIOS:
-            raise ValueError(f"scenario={scenario!r} is unknown: choose one of {list(SCENARIOS)}")
+        env_class = get_scenario(scenario).env_class()
+        if not issubclass(env_class, ShipEnvBase):
+            raise ValueError(f"scenario={scenario!r} is not a ship scenario")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode={render_mode!r}: choose None or 'rgb_array'")
         if "num_envs" in kwargs and kwargs.pop("num_envs") != 1:
@@ -99,13 +98,13 @@ class ShipParallelEnv(ParallelEnv):
             kwargs.setdefault("binary_messages", bool(getattr(channel, "binary", False)))
         self.scenario = scenario
         self.render_mode = render_mode
-        base: EnvBase = SCENARIOS[scenario](num_envs=1, **kwargs)
+        base: EnvBase = env_class(num_envs=1, **kwargs)
         self.base_env = base
         self.env: EnvBase = base if channel is None else TransformedEnv(base, channel)
         self.metadata = {**type(self).metadata, "name": f"marine_rl_ships_{scenario}_v0"}
 
         self.n_ships = base.n_ships
-        self.has_speaker = scenario == "navigation"
+        self.has_speaker = "speaker" in base.group_sizes
         ships = [f"ship_{i}" for i in range(self.n_ships)]
         self.possible_agents: list[str] = (["speaker_0"] if self.has_speaker else []) + ships
         self.agents: list[str] = []
@@ -247,11 +246,11 @@ class ShipParallelEnv(ParallelEnv):
             return None
         if self._td is None:
             raise RuntimeError("call reset() before render()")
-        from marine_rl.envs import render
+        from marine_rl import viz  # matplotlib: only when rendering
 
         frames = torch.stack(self._frames, dim=1)  # [1, T+1]: states only, no "next"
-        extras = render.env_extras(self.base_env)
-        return render.render_rgb(frames, self.scenario, params=self.base_env.params, **extras)
+        extras = viz.env_extras(self.base_env)
+        return viz.render_rgb(frames, self.scenario, params=self.base_env.params, **extras)
 
     def close(self) -> None:
         """Release the env."""

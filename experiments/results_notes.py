@@ -1,0 +1,272 @@
+"""The numbers of RESULTS.md's notes on where ours differs from the paper, one builder a note."""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from collections.abc import Callable
+from types import SimpleNamespace
+
+import numpy as np
+from results_data import (
+    GOALS,
+    LOWE,
+    MIN_BIN_EPISODES,
+    TRAIN_SPEED,
+    by_name,
+    encounters,
+    finals,
+    levels,
+    mean,
+    override,
+    pct,
+    read,
+    ships,
+    summarise,
+)
+from results_tables import blocked_welch, rudder, sweep, travel, x5_welch
+
+#: a mean give-way rudder below this [deg] counts as turning back to port (X8)
+PORT_DEG = -5.0
+#: the training-time evaluation success whose first crossing X11 compares across fleet sizes
+REACH = 0.5
+
+
+def _runs(exp: str) -> list[dict]:
+    return read(exp)["runs"]
+
+
+def _frames_set(exp: str) -> float:
+    """The training budget the command line of an experiment's first run set."""
+    return float(override(_runs(exp)[0], "experiment.frames"))
+
+
+def _calibration() -> dict:
+    """The navigation calibration: the PIDs' scores and the episode limit."""
+    return read("calibration")["navigation"]
+
+
+def _chain(by_level: dict[float, list[float]]) -> tuple[str, str]:
+    """Mean success by level as ``a → b → …``, and the levels as ``0, 0.1, …``."""
+    ordered = sorted(by_level.items())
+    return (
+        " → ".join(pct(np.mean(v)) for _, v in ordered),
+        ", ".join(f"{v:g}" for v, _ in ordered),
+    )
+
+
+def x1() -> SimpleNamespace:
+    runs = _runs("X1")
+    named = by_name(runs)
+    first = {n: 1 - mean(finals(runs, n), "wrong_landmark_first_rate") for n in named}
+    with_channel = [v for n, v in first.items() if n != "maddpg_blocked"]
+    nav = _calibration()
+    return SimpleNamespace(
+        mean={n: np.mean(v) for n, v in named.items()},
+        seeds={n: len(v) for n, v in named.items()},
+        first=first["maddpg_blocked"],
+        chance=nav["pid_random_target"]["chance_1_over_M"],
+        channel_lo=min(with_channel),
+        channel_hi=max(with_channel),
+        max_steps=nav["max_steps"],
+        # seed 1 trained before the logit penalty (the run behind docs/training.md's 47%)
+        frozen=read("training/navigation_maddpg_seed1")["success_rate"],
+    )
+
+
+def x2() -> SimpleNamespace:
+    bsc = levels(_runs("X2"), "pe")
+    awgn = levels(_runs("X5"), "sig", zero="maddpg_perfect")
+    low = min(bsc)
+    speed = json.loads(TRAIN_SPEED.read_text())
+    nav = next(r for r in speed["runs"] if r["scenario"] == "navigation")
+    (bsc_text, bsc_levels), (awgn_text, awgn_levels) = _chain(bsc), _chain(awgn)
+    return SimpleNamespace(
+        bsc=bsc_text,
+        bsc_levels=bsc_levels,
+        bsc_seeds=len(bsc[low]),
+        awgn=awgn_text,
+        awgn_levels=awgn_levels,
+        awgn_seeds=len(awgn[min(awgn)]),
+        low=low,
+        low_lo=min(bsc[low]),
+        low_hi=max(bsc[low]),
+        frames=_frames_set("X2"),
+        pass_frames=nav["thresholds"][str(GOALS["navigation"])]["frames"],
+    )
+
+
+def x3() -> SimpleNamespace:
+    groups = sweep(read("X3")).values()
+    values = next(iter(groups))["values"]
+    nav = _calibration()
+    return SimpleNamespace(
+        first=values[0],
+        last=values[-1],
+        meet=np.mean([g["steps"][-1] for g in groups]),
+        max_steps=nav["max_steps"],
+        pid=nav["pid_true_target"]["mean_steps_to_goal"],
+    )
+
+
+def x4() -> SimpleNamespace:
+    groups = sweep(read("X4"))
+    x1_sweep = next(iter(sweep(read("X4_x1")).values()))
+    at_high = [g["steps"][-1] for g in groups.values()]
+    values = next(iter(groups.values()))["values"]
+    return SimpleNamespace(
+        low=values[0],
+        high=values[-1],
+        # the rise between the steps as the table shows them (one decimal)
+        rise={
+            label.removeprefix("trained "): round(g["steps"][0], 1) - round(g["steps"][-1], 1)
+            for label, g in groups.items()
+        },
+        high_lo=min(at_high),
+        high_hi=max(at_high),
+        pid=_calibration()["pid_true_target"]["mean_steps_to_goal"],
+        frames=_frames_set("X5"),
+        x1_frames=finals(_runs("X1"), "maddpg")[0]["frames"],
+        x1_low_steps=x1_sweep["steps"][0],
+        x1_low_success=x1_sweep["success"][0],
+        x1_high_steps=x1_sweep["steps"][-1],
+        x1_high_success=x1_sweep["success"][-1],
+    )
+
+
+def x5() -> SimpleNamespace:
+    data = read("X5_messages")
+    return SimpleNamespace(
+        share={lv["name"]: lv["boundary_share_mean"] for lv in data["levels"]},
+        seeds={lv["name"]: len(lv["seeds"]) for lv in data["levels"]},
+        p={name: t["p"] for name, t in x5_welch(data).items()},
+        boundary=data["boundary"],
+        episodes=data["episodes"],
+    )
+
+
+def x6() -> SimpleNamespace:
+    runs = _runs("X6")
+    stats = summarise(runs)
+
+    def arm(name: str) -> dict[str, float]:
+        fs = finals(runs, name)
+        return dict(encounters(fs), collisions=mean(fs, "collision_rate"))
+
+    return SimpleNamespace(
+        mean={n: s["mean"] for n, s in stats.items()},
+        seeds={n: len(s["values"]) for n, s in stats.items()},
+        blocked_ci=stats["maddpg_blocked"]["ci"],
+        p=blocked_welch(runs)["p"],
+        gain=stats["maddpg"]["mean"] - stats["maddpg_blocked"]["mean"],
+        blocked=arm("maddpg_blocked"),
+        maddpg=arm("maddpg"),
+    )
+
+
+def _profile(policies: list[dict], key: str) -> np.ndarray:
+    """The mean over policies of a per-step rudder profile, over the steps all of them have."""
+    steps = min(len(p[key]) for p in policies)
+    return np.mean([p[key][:steps] for p in policies], 0)
+
+
+def x8() -> SimpleNamespace:
+    """Travel over seeds and episodes (X8 and the travel goal), and the rudder profiles."""
+    coop, non = finals(_runs("X6"), "maddpg"), [r["final"] for r in _runs("X8")]
+    over_seeds, data = travel(coop, non), read("X8_rudder")
+    episodes = rudder(data)
+    modes = ("cooperative", "non_cooperative")
+    give_way = {m: _profile(data[m], "give_way_rudder_deg") for m in modes}
+    steps = min(len(v) for v in give_way.values())
+    both = np.mean([v[:steps] for v in give_way.values()], 0)
+    port = np.flatnonzero(both < PORT_DEG)  # the steps back to port; the note gives their median
+    stand_on = _profile(data["cooperative"], "stand_on_rudder_deg")
+    return SimpleNamespace(
+        seeds_coop=len(coop),
+        seeds_non=len(non),
+        saving=-over_seeds["change"],
+        p=over_seeds["welch"]["p"],
+        episodes=sum(episodes["episodes"].values()),
+        saving_episodes=1 - episodes["total"]["cooperative"] / episodes["total"]["non_cooperative"],
+        p_episodes=data["travel_welch_over_episodes"]["p"],
+        ratio=episodes["ratio"],
+        detour=max(episodes["ratio"].values()) - 1,
+        first={m: v[1] for m, v in give_way.items()},  # step 0 is the reset, before any rudder
+        port=np.median(both[port]),
+        port_from=port[0],
+        port_to=port[-1],
+        stand_on_lo=stand_on.min(),
+        stand_on_hi=stand_on.max(),
+    )
+
+
+def x9() -> SimpleNamespace:
+    turns = [
+        b["max_turn_deg_median"] for b in read("X9")["bins"] if b["episodes"] >= MIN_BIN_EPISODES
+    ]
+    return SimpleNamespace(lo=min(turns), hi=max(turns))
+
+
+def x10() -> SimpleNamespace:
+    return SimpleNamespace(r=_runs("X10")[0]["regression_before_meeting"]["r"])
+
+
+def _first(runs: list[dict], reached: Callable[[float], bool]) -> list[float]:
+    """Of the runs whose training-time evaluations get there: the frames of the first that does."""
+    out = [next((f for f, s in r["curve"] if reached(s)), None) for r in runs]
+    return [f for f in out if f is not None]
+
+
+def _fleet(runs: list[dict]) -> SimpleNamespace:
+    """One X11 run name: its budget, final and best-evaluated scores, and its learning curves."""
+    fs = [r["final"] for r in runs]
+    peak_frames, peak = max((p for r in runs for p in r["curve"]), key=lambda p: p[1])
+    best = [r["best"] for r in runs if "best" in r]
+    return SimpleNamespace(
+        frames=fs[0]["frames"],
+        seeds=len(fs),
+        success=mean(fs, "success_rate"),
+        collisions=mean(fs, "collision_rate"),
+        lo=min(f["success_rate"] for f in fs),
+        hi=max(f["success_rate"] for f in fs),
+        peak=peak,
+        peak_frames=peak_frames,
+        first=min(_first(runs, lambda s: s > 0), default=None),
+        best=mean(best, "success_rate") if best else None,
+        best_collisions=mean(best, "collision_rate") if best else None,
+        spacing=360 / ships(runs[0]["name"]),
+    )
+
+
+def x11() -> SimpleNamespace:
+    """Per fleet size N the run names by budget; the frames to first reach ``REACH`` by N."""
+    grouped: dict[str, list[dict]] = defaultdict(list)
+    for r in _runs("X11"):
+        grouped[r["name"]].append(r)
+    by_n: dict[int, list[list[dict]]] = defaultdict(list)  # shortest-trained first
+    for name, rs in sorted(grouped.items(), key=lambda kv: kv[1][0]["final"]["frames"]):
+        by_n[ships(name)].append(rs)
+    longest = {2: [r for r in _runs("X6") if r["name"] == "maddpg"]}
+    longest |= {n: groups[-1] for n, groups in by_n.items()}
+    reach = {n: _first(rs, lambda s: s >= REACH) for n, rs in longest.items()}
+    return SimpleNamespace(
+        n3=_fleet(by_n[3][-1]),
+        n4=_fleet(by_n[4][-1]),
+        n6=_fleet(by_n[6][0]),
+        n6_long=_fleet(by_n[6][-1]),
+        reach={n: np.median(frames) for n, frames in reach.items() if frames},
+        level=REACH,
+    )
+
+
+def x12() -> SimpleNamespace:
+    runs = _runs("X12")
+    fs = [r["final"] for r in runs]
+    return SimpleNamespace(
+        frames=fs[0]["frames"],
+        seeds=len(fs),
+        success=mean(fs, "success_rate"),
+        distance=mean(fs, "final_distance_mean"),
+        peak=max(s for r in runs for _, s in r["curve"]),
+        share=fs[0]["frames"] / (LOWE["episodes"] * LOWE["steps"]),
+    )

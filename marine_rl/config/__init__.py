@@ -1,0 +1,1 @@
+"""Configs in one place, importable without torch: schemas, the registries, run validation."""

@@ -1,0 +1,113 @@
+"""Schemas of the algorithms (``conf/algo/<name>.yaml``), without torch.
+
+A field left ``None`` takes the scenario's default (:mod:`marine_rl.config.registry`); the run
+config resolves it before anything is built, so ``--cfg job`` shows the value a run uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from marine_rl.config.schema import param
+from marine_rl.errors import ConfigError
+
+
+@dataclass
+class AlgoConfig:
+    """What every algorithm config has: its registry name."""
+
+    name: str
+
+
+@dataclass
+class MADDPGConfig(AlgoConfig):
+    """MADDPG (centralised critics) / IDDPG (``name: iddpg``, independent critics)."""
+
+    name: str = param("maddpg", choices=("maddpg", "iddpg"))
+    actor_hidden: list[int] | None = param(None, 1)  # hidden widths
+    critic_hidden: list[int] | None = param(None, 1)
+    lr_actor: float | None = param(None, 0.0, 1.0, low_open=True)
+    lr_critic: float | None = param(None, 0.0, 1.0, low_open=True)
+    batch_size: int | None = param(None, 1)
+    gamma: float = param(0.95, 0.0, 1.0)
+    tau: float = param(0.01, 0.0, 1.0, low_open=True)  # soft target update rate
+    buffer_size: int = param(1_000_000, 1)  # replay buffer capacity [transitions]
+    updates_per_batch: int | None = param(None, 1)  # gradient steps per collected batch
+    warmup_frames: int = param(0, 0)  # frames collected before the first update
+    share_params: bool = True  # one actor (and critic) per group, shared by its agents
+    ou_sigma: float | None = param(None, 0.0)  # OU noise scale (stationary std σ/√(2θ))
+    ou_theta: float = param(0.15, 0.0)
+    noise_init: float = param(1.0, 0.0)  # OU noise scale, annealed linearly ...
+    noise_end: float = param(0.1, 0.0)
+    noise_anneal_frames: int | None = param(None, 1)  # ... over this many frames (None: 60%)
+    grad_clip: float = param(1.0, 0.0, low_open=True)
+    action_penalty: float = param(1e-3, 0.0)  # on the actions in [-1, 1]
+    logit_penalty: float | None = param(None, 0.0)  # on the pre-squash outputs
+    # binary messages (bsc channel): bits collected as Gumbel samples ("gumbel") or as the argmax
+    # with the OU noise flipping them ("ou"); the actor update is straight-through (hard forward,
+    # relaxed gradient) or passes the relaxed value ("relaxed")
+    bit_exploration: str = param("ou", choices=("ou", "gumbel"))
+    bit_gradient: str = param("straight_through", choices=("straight_through", "relaxed"))
+    gumbel_tau: float = param(1.0, 0.0, low_open=True)
+
+    def check(self, prefix: str = "algo.") -> None:
+        """Hidden widths: a non-empty list."""
+        for name in ("actor_hidden", "critic_hidden"):
+            if getattr(self, name) == []:
+                raise ConfigError(f"{prefix}{name}=[]: a non-empty list of widths >= 1")
+
+    def check_resolved(self, prefix: str = "algo.") -> None:
+        """After the scenario's defaults: every field they fill must have a value."""
+        for name in SCENARIO_FILLED:
+            if getattr(self, name) is None:
+                raise ConfigError(f"{prefix}{name}=None: the scenario has no default, set it")
+
+
+#: The MADDPG fields whose ``None`` means "the scenario's default".
+SCENARIO_FILLED = (
+    "actor_hidden",
+    "critic_hidden",
+    "lr_actor",
+    "lr_critic",
+    "batch_size",
+    "updates_per_batch",
+    "ou_sigma",
+    "logit_penalty",
+)
+
+
+@dataclass
+class MAPPOConfig(AlgoConfig):
+    """MAPPO (critics on the global state) / IPPO (``name: ippo``, critics on own observations)."""
+
+    name: str = param("mappo", choices=("mappo", "ippo"))
+    actor_hidden: list[int] = param([64, 64], 1)
+    critic_hidden: list[int] = param([128, 128], 1)
+    lr: float = param(5e-3, 0.0, 1.0, low_open=True)
+    clip_epsilon: float = param(0.2, 0.0, 1.0, low_open=True)
+    entropy_coeff: float = param(1e-3, 0.0)
+    critic_coeff: float = param(1.0, 0.0, low_open=True)
+    loss_critic_type: str = param("l2", choices=("l1", "l2", "smooth_l1"))
+    gamma: float = param(0.95, 0.0, 1.0)
+    lmbda: float = param(0.95, 0.0, 1.0)  # GAE λ
+    epochs: int = param(10, 1)  # passes over each collected batch
+    minibatch_size: int = param(400, 2)
+    max_grad_norm: float = param(1.0, 0.0, low_open=True)
+    normalize_advantage: bool = True
+    value_norm: bool = True  # PopArt-normalised critic loss
+    init_scale: float = param(1.0, 0.0, low_open=True)  # initial std of the pre-tanh Gaussian
+    share_params: bool = True  # one actor / IPPO critic per group, shared by its agents
+
+    def check(self, prefix: str = "algo.") -> None:
+        """Hidden widths: a non-empty list."""
+        MADDPGConfig.check(self, prefix)
+
+
+@dataclass
+class PIDConfig(AlgoConfig):
+    """PID baseline gains: rudder [rad] per rad of heading error, per rad/s of yaw rate."""
+
+    name: str = param("pid", choices=("pid",))
+    kp: float = param(2.0, 0.0)
+    ki: float = param(0.0, 0.0)
+    kd: float = param(8.0, 0.0)

@@ -1,0 +1,156 @@
+"""The run configuration: a composed config validated and resolved into typed parts.
+
+``conf/config.yaml`` holds ``seed``, ``device`` and ``experiment``; the command line adds one
+file from each group: ``+scenario=…``, ``+algo=…`` and optionally ``+channel=…``.
+:func:`build_run_config` checks every part against its schema and resolves what the scenario
+decides (its default channel, budget and algorithm defaults), so the config a run records, and
+that ``--cfg job`` prints, holds the values the run uses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+from marine_rl.config.channel import ChannelConfig
+from marine_rl.config.registry import ALGORITHMS, SCENARIOS, get_algorithm, get_scenario
+from marine_rl.config.schema import from_mapping, param, validate
+from marine_rl.errors import ConfigError
+from marine_rl.resources import load_conf
+
+ROOT_FIELDS = ("seed", "device", "scenario", "algo", "channel", "experiment")
+#: Fields a resumed run may change: budget, evaluation, logging.
+RESUMABLE_FIELDS = (
+    "frames",
+    "eval_interval",
+    "eval_episodes",
+    "final_eval_episodes",
+    "checkpoint_interval",
+    "threads",
+    "progress",
+    "output_dir",
+    "loggers",
+    "log_animation",
+)
+
+
+@dataclass
+class ExperimentConfig:
+    """Budget, evaluation, checkpointing and logging of one run (``experiment.*``)."""
+
+    frames: int | None = param(None, 1)  # total env steps; None: the scenario's default
+    num_envs: int | None = param(None, 1)  # envs stepped in parallel; None: scenario default
+    eval_interval: int = param(50_000, 1)  # frames between evaluations
+    eval_episodes: int = param(200, 1)  # episodes per training-time evaluation
+    final_eval_episodes: int = param(1000, 0)  # episodes of the final evaluation (eval.json)
+    eval_seed: int = param(10_000, 0)  # held-out seeds: eval_seed + seed
+    checkpoint_interval: int = param(50_000, 1)  # frames between checkpoints
+    threads: int = param(1, 1)  # torch CPU threads (1 is fastest for these small networks)
+    progress: bool = True  # progress bar on the terminal
+    # also keep the policy of the best training-time evaluation (best.pt) and score it on the
+    # final evaluation's episodes (eval_best.json)
+    keep_best: bool = False
+    output_dir: str | None = None  # None: Hydra's run dir
+    loggers: list[str] = param(["tensorboard"], choices=("tensorboard", "csv"))
+    log_animation: bool = False  # log an animation of one final-evaluation episode
+
+
+@dataclass
+class RunConfig:
+    """A validated, resolved run: what training builds from and what a checkpoint records."""
+
+    seed: int
+    device: str
+    scenario: Any  # the scenario's schema instance
+    algo: Any  # the algorithm's schema instance
+    channel: ChannelConfig | None  # None: the scenario has no channel
+    experiment: ExperimentConfig
+
+    @property
+    def scenario_name(self) -> str:
+        return self.scenario.name
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain containers (YAML / checkpoint)."""
+        return {
+            "seed": self.seed,
+            "device": self.device,
+            "scenario": asdict(self.scenario),
+            "algo": asdict(self.algo),
+            "channel": asdict(self.channel) if self.channel is not None else None,
+            "experiment": asdict(self.experiment),
+        }
+
+
+def _group(raw: Mapping[str, Any], part: str, choices: str) -> dict[str, Any]:
+    value = raw.get(part)
+    if value is None:
+        raise ConfigError(f"no {part}: add +{part}=<name> with one of {choices}")
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{part}={value!r} must be a config group: add +{part}=<name>")
+    return dict(value)
+
+
+def _channel(raw: Any, scenario) -> ChannelConfig | None:
+    if scenario.channel is None:
+        if raw is not None:
+            raise ConfigError(
+                f"channel: scenario '{scenario.name}' has no channel (its messages are part of "
+                "its observations): drop +channel"
+            )
+        return None
+    data = dict(raw) if raw is not None else load_conf("channel", scenario.channel)
+    return from_mapping(ChannelConfig, data, "channel.")
+
+
+def build_run_config(raw: Mapping[str, Any]) -> RunConfig:
+    """Validate a composed config (a plain dict) into a resolved :class:`RunConfig`."""
+    unknown = sorted(set(raw) - set(ROOT_FIELDS))
+    if unknown:
+        raise ConfigError(f"{unknown[0]} is not a config field: allowed {', '.join(ROOT_FIELDS)}")
+    scenario_raw = _group(raw, "scenario", ", ".join(sorted(SCENARIOS)))
+    algo_raw = _group(raw, "algo", ", ".join(sorted(ALGORITHMS)))
+    entry = get_scenario(scenario_raw.get("name"))
+    scenario = from_mapping(entry.config, scenario_raw, "scenario.")
+    algo_entry = get_algorithm(algo_raw.get("name"))
+    if entry.algos is not None and algo_entry.name not in entry.algos:
+        raise ConfigError(
+            f"algo.name={algo_entry.name!r} is not available for scenario '{entry.name}': "
+            f"choose one of {', '.join(entry.algos)}"
+        )
+    defaults = entry.algo_defaults.get(algo_entry.name, {})
+    merged = {**algo_raw, **{k: v for k, v in defaults.items() if algo_raw.get(k) is None}}
+    algo = from_mapping(algo_entry.config, merged, "algo.")
+    if hasattr(algo, "check_resolved"):
+        algo.check_resolved("algo.")
+    channel = _channel(raw.get("channel"), entry)
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed={seed!r} must be an integer >= 0")
+    device = raw.get("device", "cpu")
+    if not isinstance(device, str) or not (device == "cpu" or device.startswith("cuda")):
+        raise ConfigError(f"device={device!r}: choose cpu or cuda[:index]")
+    experiment = from_mapping(ExperimentConfig, dict(raw.get("experiment") or {}), "experiment.")
+    experiment = replace(
+        experiment,
+        frames=experiment.frames or entry.frames,
+        num_envs=experiment.num_envs or entry.num_envs,
+    )
+    return RunConfig(seed, device, scenario, algo, channel, validate(experiment, "experiment."))
+
+
+@dataclass
+class EvaluateConfig:
+    """``python -m marine_rl.evaluate <target> …`` (``conf/evaluate.yaml``)."""
+
+    target: str = ""  # run dir, model directory or name, or checkpoint file
+    episodes: int = param(1000, 1)
+    seed: int | None = param(
+        None, 0
+    )  # None: the run's final-evaluation seed (eval_seed + seed + 1)
+    tag: str | None = None  # file names: eval_<tag>.json; None: the channel's name
+    output_dir: str | None = None  # None: Hydra's run dir (outputs/evaluate/…)
+    save_trajectories: bool = False  # the rollout as trajectories_<tag>.pt
+    render: bool = False  # a top view of the first episode as episode_<tag>.png
+    channel: Any = None  # another channel than the one trained with (+channel=…)

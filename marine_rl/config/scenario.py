@@ -1,0 +1,165 @@
+"""Schemas of the scenarios (``conf/scenario/<name>.yaml``), without torch.
+
+Lengths in m, times in s, speeds in m/s, angles in degrees (the config edge; the envs work in
+radians). Each default lives here once; the YAML files name the schema and add comments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+from marine_rl.config.schema import param
+from marine_rl.errors import ConfigError, check_range
+
+
+@dataclass
+class ScenarioConfig:
+    """What every scenario has: its registry name."""
+
+    name: str
+
+
+@dataclass
+class ShipScenarioConfig(ScenarioConfig):
+    """The fields shared by the ship scenarios (MMG ships, control steps, goal reward)."""
+
+    n_ships: int
+    control_dt: float  # s between actions
+    max_steps: int  # control steps per episode
+    ship: str = "usv7"  # profile name in conf/ship/ or a path to a YAML file
+    physics_dt: float = param(1.5, 0.0, low_open=True)  # s: RK4 substep limit
+    compile_physics: bool = False  # torch.compile the MMG control step (about 1 min at start)
+    goal_radius: float = param(10.0, 0.0, low_open=True)  # m
+    r_goal: float = 10.0  # reward on arrival
+    lambda_goal: float = param(-0.01, None, 0.0)  # reward per metre of distance to the goal
+
+    def check(self, prefix: str = "scenario.") -> None:
+        """The physics substep must fit in a control step."""
+        check_range(
+            f"{prefix}physics_dt", self.physics_dt, 0.0, self.control_dt, low_inclusive=False
+        )
+
+    def env_kwargs(self) -> dict:
+        """The env constructor's keyword arguments (every field but ``name``)."""
+        return {k: v for k, v in asdict(self).items() if k != "name"}
+
+
+@dataclass
+class NavigationConfig(ShipScenarioConfig):
+    """Scenario "navigation": a speaker tells the ships which landmark is theirs."""
+
+    name: str = "navigation"
+    n_ships: int = param(1, 1)
+    control_dt: float = param(3.0, 0.0, low_open=True)
+    max_steps: int = param(25, 1)
+    n_landmarks: int = param(3, 1)
+    message_dim: int | None = param(None, 1)  # None: 2 for one ship, 2N otherwise
+    start_speed: float = param(0.6, 0.0, 3.0)  # m/s
+    heading_jitter_deg: float = param(10.0, 0.0, 180.0)
+    sector_deg: float = param(120.0, 0.0, 360.0, low_open=True)  # landmarks ahead, ± half
+    landmark_distance_min: float = param(30.0, 0.0)  # m from the start
+    landmark_distance_max: float = param(50.0, 0.0)  # m from the start
+    min_separation: float = param(25.0, 0.0)  # m between landmarks
+    ship_spacing: float = param(15.0, 0.0)  # m between ships at the start
+
+    def check(self, prefix: str = "scenario.") -> None:
+        """Landmark distances must form an interval."""
+        super().check(prefix)
+        check_range(
+            f"{prefix}landmark_distance_max",
+            self.landmark_distance_max,
+            self.landmark_distance_min,
+            None,
+            low_inclusive=False,
+        )
+
+    @property
+    def k(self) -> int:
+        """Message length."""
+        if self.message_dim is not None:
+            return int(self.message_dim)
+        return 2 if self.n_ships == 1 else 2 * self.n_ships
+
+
+@dataclass
+class EncounterConfig:
+    """Geometry of the collision encounter sampler (:mod:`marine_rl.maritime.encounters`)."""
+
+    r1: float = param(45.0, 0.0, low_open=True)  # m: inner start circle around P
+    r2: float = param(90.0, 0.0, low_open=True)  # m: outer start circle
+    weight_head_on: float = param(1.0, 0.0)
+    weight_crossing: float = param(1.0, 0.0)
+    weight_overtaking: float = param(1.0, 0.0)
+    speed: float | None = param(None, 0.0, low_open=True)  # m/s; None: the ship's cruise speed
+    overtaken_speed_ratio_min: float = param(0.55, 0.0, 1.0)
+    overtaken_speed_ratio_max: float = param(0.7, 0.0, 1.0, low_open=True, high_open=True)
+    goal_distance: float = param(30.0, 0.0)  # m beyond P
+    radius_jitter: float = param(4.0, 0.0)  # m: spread of R_b − R_a
+    bow_crossing_prob: float = param(0.25, 0.0, 1.0)
+    heading_jitter_deg: float = param(1.0, 0.0, 5.0)
+    head_on_jitter_deg: float = param(3.0, 0.0, 5.0)
+    crossing_course_min_deg: float = param(45.0, 10.0, 170.0)
+    crossing_course_max_deg: float = param(135.0, 10.0, 170.0)
+    overtaking_course_jitter_deg: float = param(10.0, 0.0, 20.0)
+
+    def check(self, prefix: str = "scenario.") -> None:
+        """Rules that tie the sampler's fields together."""
+        check_range(f"{prefix}r2", self.r2, self.r1, None, low_inclusive=False)
+        weights = ("weight_head_on", "weight_crossing", "weight_overtaking")
+        if sum(getattr(self, name) for name in weights) <= 0.0:
+            raise ConfigError(
+                f"{prefix}{', '.join(weights)} are all 0: allowed >= 0 with at least one > 0"
+            )
+        check_range(f"{prefix}radius_jitter", self.radius_jitter, 0.0, self.r2 - self.r1)
+        check_range(
+            f"{prefix}crossing_course_max_deg",
+            self.crossing_course_max_deg,
+            self.crossing_course_min_deg,
+            170.0,
+        )
+        if self.weight_overtaking > 0.0:  # the overtaken ship starts at ρ·R + jitter ≥ R1
+            check_range(
+                f"{prefix}overtaken_speed_ratio_min",
+                self.overtaken_speed_ratio_min,
+                (self.r1 + self.radius_jitter) / self.r2,
+                self.overtaken_speed_ratio_max,
+            )
+
+    def encounter_config(self) -> EncounterConfig:
+        """The sampler's part of this config."""
+        names = {f.name for f in fields(EncounterConfig)}
+        return EncounterConfig(**{k: v for k, v in asdict(self).items() if k in names})
+
+
+@dataclass
+class CollisionConfig(EncounterConfig, ShipScenarioConfig):
+    """Scenario "collision": ships blind to each other talk to pass as COLREGs require."""
+
+    name: str = "collision"
+    n_ships: int = param(2, 2)
+    control_dt: float = param(4.0, 0.0, low_open=True)
+    max_steps: int = param(40, 1)
+    message_dim: int = param(3, 1)
+    cooperative: bool = True  # False: stand-on ships hold course and act only by messages
+    r_colregs: float = param(0.2, 0.0)  # ± reward of a give-way ship's turn in the risk window
+    turn_threshold_deg: float = param(1.0, 0.0, 90.0)  # heading change per step that counts
+    r_collision: float = param(10.0, 0.0)
+    collision_distance: float | None = param(None, 0.0, low_open=True)  # m; None: L
+    end_on_collision: bool = True
+
+    def check(self, prefix: str = "scenario.") -> None:
+        ShipScenarioConfig.check(self, prefix)
+        EncounterConfig.check(self, prefix)
+
+
+@dataclass
+class MPESpeakerListenerConfig(ScenarioConfig):
+    """Scenario "mpe_speaker_listener": mpe2's simple_speaker_listener_v4 (distances in mpe2
+    world units)."""
+
+    name: str = "mpe_speaker_listener"
+    max_cycles: int = param(25, 1)  # steps per episode
+    # success: final listener-goal distance below listener size 0.075 + landmark size 0.04
+    reach_distance: float = param(0.115, 0.0, low_open=True)
+    # xy: the listener's force (x, y) in [-1, 1]^2; mpe: mpe2's 5 values [no-op, -x, +x, -y, +y]
+    listener_action: str = param("xy", choices=("xy", "mpe"))

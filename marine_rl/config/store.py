@@ -1,0 +1,139 @@
+"""Hydra's side of the configs: the schemas in the ConfigStore, composition, one error path.
+
+Importing this module registers ``config_schema`` (the root: ``seed``, ``device``,
+``experiment``) and, per group, ``<name>_schema`` for every registered scenario and algorithm
+and ``channel_schema``; the YAML files in ``conf/`` name them in their ``defaults`` lists, so
+Hydra type-checks every override at composition. :func:`compose_run` composes and validates the
+way ``train`` does; :func:`one_line` turns Hydra's and OmegaConf's errors into the one-line
+messages of :class:`~marine_rl.errors.ConfigError`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra import compose as hydra_compose
+from hydra import initialize_config_module
+from hydra.core.config_store import ConfigStore
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from marine_rl.config.channel import ChannelConfig
+from marine_rl.config.registry import ALGORITHMS, SCENARIOS
+from marine_rl.config.run import EvaluateConfig, ExperimentConfig, RunConfig, build_run_config
+from marine_rl.errors import ConfigError
+from marine_rl.resources import choices
+
+CONF_MODULE = "marine_rl.conf"
+GROUPS = ("scenario", "algo", "channel", "experiment")
+
+
+@dataclass
+class RootConfig:
+    """``conf/config.yaml``: the run's seed and device, and its experiment settings."""
+
+    seed: int = 0
+    device: str = "cpu"
+    experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    scenario: Any = None
+    algo: Any = None
+    channel: Any = None
+
+
+def register_configs() -> None:
+    """Put every schema in Hydra's ConfigStore (idempotent)."""
+    store = ConfigStore.instance()
+    store.store(name="config_schema", node=RootConfig)
+    store.store(name="evaluate_schema", node=EvaluateConfig)
+    store.store(group="channel", name="channel_schema", node=ChannelConfig)
+    for entry in SCENARIOS.values():
+        store.store(group="scenario", name=f"{entry.name}_schema", node=entry.config)
+    for entry in ALGORITHMS.values():
+        store.store(group="algo", name=f"{entry.name}_schema", node=entry.config)
+
+
+def one_line(err: Exception) -> str:
+    """A one-line message for a Hydra / OmegaConf composition error."""
+    cause = err
+    while cause.__cause__ is not None and not isinstance(cause, OmegaConfBaseException):
+        cause = cause.__cause__
+    key = getattr(cause, "full_key", None)
+    text = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
+    return f"{key}: {text}" if key and key not in text else text
+
+
+def check_groups(overrides: Sequence[str]) -> None:
+    """One-line errors for group overrides Hydra would answer with a traceback."""
+    for arg in overrides:
+        if arg.startswith("-") or "=" not in arg:
+            continue
+        key, value = arg.split("=", 1)
+        bare = key.lstrip("+~")
+        if bare not in GROUPS:
+            continue
+        if not key.startswith("+") and bare != "experiment":
+            raise ConfigError(
+                f"{arg}: write +{bare}={value} (the {bare} group is added, not overridden)"
+            )
+        if bare == "experiment" and not key.startswith("+"):
+            continue
+        for name in value.split(","):
+            if name not in choices(bare):
+                raise ConfigError(
+                    f"{bare}={name!r} is unknown: choose one of {', '.join(choices(bare))}"
+                )
+
+
+def job_overrides(overrides: Sequence[str]) -> list[list[str]]:
+    """The override lists of the jobs a (multi)run starts, enough to validate every value once.
+
+    Each sweep value is tried once, with the first value of every other sweep (not the whole
+    product: field checks are per value). Hydra's own overrides (``hydra.*``, ``hydra/…``) are
+    left to Hydra.
+    """
+    kept = [o for o in overrides if not o.lstrip("+~").startswith("hydra")]
+    try:
+        parsed = OverridesParser.create().parse_overrides(kept)
+    except HydraException as err:
+        raise ConfigError(one_line(err)) from None
+    sweeps = []
+    for o in parsed:
+        if o.is_sweep_override():
+            try:
+                values = list(o.sweep_string_iterator())
+            except HydraException:  # interval / tagged sweeps: the sweeper samples them
+                values = []
+            sweeps.append((o.input_line.split("=", 1)[0], values))
+    plain = [o.input_line for o in parsed if not o.is_sweep_override()]
+    first = [f"{k}={v[0]}" for k, v in sweeps if v]
+    jobs = [plain + first]
+    for key, values in sweeps:
+        others = [f"{k}={v[0]}" for k, v in sweeps if v and k != key]
+        jobs += [[*plain, *others, f"{key}={value}"] for value in values[1:]]
+    return jobs
+
+
+def compose(config_name: str, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """``conf/<config_name>.yaml`` composed with ``overrides`` as a plain dict; Hydra's and
+    OmegaConf's errors (unknown keys, wrong types) as :class:`ConfigError`."""
+    check_groups(overrides)
+    register_configs()
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module(CONF_MODULE, version_base=None):
+            cfg = hydra_compose(config_name, overrides=list(overrides))
+        return OmegaConf.to_container(cfg, resolve=True)
+    except (HydraException, OmegaConfBaseException) as err:
+        raise ConfigError(one_line(err)) from None
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def compose_run(overrides: Sequence[str] = ()) -> RunConfig:
+    """Compose ``conf/config.yaml`` with ``overrides`` (as on the command line) and validate."""
+    return build_run_config(compose("config", overrides))

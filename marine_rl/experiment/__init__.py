@@ -1,0 +1,7 @@
+"""Orchestration: the ``Experiment``, evaluation and metrics, checkpoints, trained policies."""
+
+from marine_rl.experiment.evaluation import evaluate_policy
+from marine_rl.experiment.experiment import Experiment, train
+from marine_rl.experiment.policy import evaluate_checkpoint, load_policy
+
+__all__ = ["Experiment", "evaluate_checkpoint", "evaluate_policy", "load_policy", "train"]
