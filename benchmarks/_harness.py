@@ -36,7 +36,7 @@ Call = Callable[[], object]
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """argparse that reports a bad argument in one line (SPEC Q1)."""
+    """argparse that reports a bad argument in one line instead of usage + message."""
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message}\n")

@@ -1,4 +1,4 @@
-"""Throughput of the batched MMG physics step (SPEC Q4): ship-steps per second.
+"""Throughput of the batched MMG physics step: ship-steps per second.
 
 One call is ``MMG.step(state, delta_cmd, n_cmd, duration=dt)``: one RK4 physics step of ``dt``
 (0.25 s) for every ship in the batch. Eager PyTorch, no ``torch.compile``: this is the baseline.
@@ -42,7 +42,7 @@ from marine_rl.dynamics.params import ShipParams
 from marine_rl.errors import ConfigError
 
 DEFAULT_SIZES = (1, 64, 1024, 4096, 16384)
-PHYSICS_DT = 0.25  # s, the training physics step (SPEC D4)
+PHYSICS_DT = 0.25  # s, the MMG model's default RK4 step
 MIN_CALLS = 20
 WARMUP_CALLS = 5
 WARMUP_S = 0.25  # warm-up lasts at least this long and WARMUP_CALLS calls

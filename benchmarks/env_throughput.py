@@ -1,4 +1,4 @@
-"""Env throughput of the ship scenarios next to VMAS and MPE2, in one run (SPEC Q4).
+"""Env throughput of the ship scenarios next to VMAS and MPE2, in one run.
 
 Measures env-steps/s: one step of a batch of B envs counts B env-steps. Everything runs in one
 process on one device (CPU by default), float32, ``torch.set_num_threads(--threads)`` (2).
@@ -49,7 +49,7 @@ under ``torch.profiler`` (top aten ops by self CPU time) and under ``cProfile`` 
 functions by cumulative time). ``--no-profile`` skips it.
 
 Results go to ``<out>/env_throughput.json`` (with machine info) and ``<out>/env_throughput.md``.
-This is a benchmark, never a test (SPEC Q4).
+This is a benchmark, never a test: performance is measured here, not in the test suite.
 """
 
 from __future__ import annotations

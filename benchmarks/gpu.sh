@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The one prepared GPU check (issue 6): CUDA tests, env throughput up to 65 536 envs, and
+# The one prepared GPU check: CUDA tests, env throughput up to 65 536 envs, and
 # training speed on cuda. Results land in $OUT (the device tool's output folder) or
 # benchmarks/results. About 8 minutes on one H100.
 set -euo pipefail

@@ -1,4 +1,4 @@
-"""Accuracy of the training integrator against the fine validation reference (issue 6).
+"""Accuracy of the training integrator against the fine validation reference.
 
 The scenarios integrate the MMG model with RK4 in the fewest equal substeps no longer than
 ``physics_dt`` that fill one control step (navigation: 3 s → 2 × 1.5 s; collision: 4 s →

@@ -1,4 +1,4 @@
-"""Wall-clock time for MADDPG to reach evaluation-success thresholds (issue 6).
+"""Wall-clock time for MADDPG to reach evaluation-success thresholds.
 
 Each case is one training on the scenario's defaults (``train()``, the code path of
 ``python -m marine_rl.train``) with an evaluation every ``--eval-interval`` frames on 200 held-out

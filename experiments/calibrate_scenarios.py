@@ -1,6 +1,6 @@
-"""Calibration of the two scenarios against SPEC N5 and A2 (docs/scenarios.md).
+"""Calibration of the two scenarios against their targets (docs/scenarios.md, Calibration).
 
-Runs the PID baseline (SPEC L3) on seeded batches and reports, over ≥ 1000 episodes each:
+Runs the PID baseline (paper §5.1) on seeded batches and reports, over ≥ 1000 episodes each:
 
 - navigation: PID with the true target — success within ``max_steps`` (Wilson 95% interval),
   mean steps to goal, share of episodes where a wrong landmark was reached first; PID heading
@@ -201,7 +201,7 @@ def collision(episodes: int, seed: int) -> dict:
 
 
 def control_step_sweep(episodes: int, seed: int) -> dict:
-    """PID steps to goal against the control step (the reason for the defaults, SPEC D4)."""
+    """PID steps to goal against the control step (why these defaults: docs/scenarios.md)."""
     nav, col = {}, {}
     for dt in (2.0, 2.5, 3.0, 3.5, 4.0):
         env = ShipNavigationEnv(episodes, seed=seed, control_dt=dt)

@@ -2,7 +2,7 @@
 
     python experiments/make_results.py
 
-Every experiment of SPEC §X has a row. A row with no results file says so instead of a number.
+Every experiment (X1–X12) has a row. A row with no results file says so instead of a number.
 Intervals over training seeds are 95% percentile-bootstrap intervals of the mean (2000 resamples);
 with a single seed the row gives that run's 95% Wilson interval over its evaluation episodes.
 

@@ -31,7 +31,7 @@ PAPER = {
 }
 #: Lowe et al. 2017 (MADDPG) on simple_speaker_listener, and openai/maddpg's training defaults
 LOWE = {"reach": 0.84, "final_distance": 0.133, "episodes": 60_000, "steps": 25}
-#: the issue's goals past the paper, and the significance level of its tests
+#: our goals past the paper (RESULTS.md, Goals past the paper), and the tests' significance level
 GOALS = {
     "navigation": 0.95,
     "collision_success": 0.95,

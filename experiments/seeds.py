@@ -1,4 +1,4 @@
-"""Train one configuration over several seeds and collect the results (SPEC §X).
+"""Train one configuration over several seeds and collect the results (RESULTS.md).
 
     python experiments/seeds.py X6 --scenario collision --algos maddpg,iddpg,mappo --seeds 0-4
     python experiments/seeds.py X1 --scenario navigation --algos maddpg --channel blocked

@@ -4,8 +4,8 @@
         --noncoop runs/X8/maddpg_noncoop_s{0..4} [--episodes 1000]
 
 Each policy runs ``--episodes`` held-out evaluation episodes. In the episodes with a give-way
-ship (crossing and overtaking; SPEC A3), the rudder angle [deg] of the give-way and of the
-stand-on ship is averaged per step over the live episodes, and per ship the path sailed is set
+ship and a stand-on ship (crossing and overtaking), the rudder angle [deg] of the give-way and of
+the stand-on ship is averaged per step over the live episodes, and per ship the path sailed is set
 against the straight line from start to goal (the least travel any policy can reach). Steps
 that fewer than 5% of those episodes (or 20) live to are left out. Writes
 ``experiments/results/X8_rudder.json`` and ``figures/X8_rudder.png``.

@@ -1,4 +1,4 @@
-"""The one error type that user-facing entry points turn into a one-line message (SPEC Q1)."""
+"""The one error type that user-facing entry points turn into a one-line message, no traceback."""
 
 import dataclasses
 

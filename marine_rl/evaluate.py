@@ -28,7 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from marine_rl.config.run import EvaluateConfig
 from marine_rl.config.schema import from_mapping
-from marine_rl.config.store import compose, job_overrides, register_configs
+from marine_rl.config.store import compose, forced_adds, job_overrides, register_configs
 from marine_rl.errors import ConfigError, check_output_dir
 from marine_rl.resources import CONF_PACKAGE, find_model
 from marine_rl.train import overrides_of
@@ -40,7 +40,7 @@ def command_line(argv: list[str]) -> list[str]:
     """Hydra arguments of an evaluate command line: the target becomes ``target=…``, a
     ``channel.<field>=…`` without ``+channel`` becomes ``+channel.<field>=…`` (a change to the
     trained channel)."""
-    if not argv or argv[0].startswith("-") and argv[0] not in ("-m", "--multirun"):
+    if not argv or (argv[0].startswith("-") and argv[0] not in ("-m", "--multirun")):
         if any(a in argv for a in ("--help", "-h", "--hydra-help")):
             return argv
         raise ConfigError(USAGE)
@@ -51,7 +51,7 @@ def command_line(argv: list[str]) -> list[str]:
     target, options = rest[0], rest[1:]
     new_channel = any(a.startswith("+channel=") for a in options)
     options = ["+" + a if a.startswith("channel.") and not new_channel else a for a in options]
-    return [*flags, f"target={target}", *options]
+    return forced_adds([*flags, f"target={target}", *options])
 
 
 def resolve(raw: dict[str, Any]) -> tuple[EvaluateConfig, dict[str, Any] | None]:

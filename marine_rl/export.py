@@ -3,11 +3,11 @@
     python -m marine_rl.export <run dir> <out dir>       # e.g. models/collision_maddpg
     python -m marine_rl.export <run dir>/best.pt <out dir>   # the best-evaluated policy
 
-The export is the run's checkpoint without the replay buffer (which is most of its size: 280 MB
-for a 600k-frame collision run, against about 2 MB for the networks, target networks and
-optimisers), plus the run's ``config.yaml`` and ``eval.json``. ``python -m marine_rl.evaluate
-<out dir>`` loads it like a run directory. From ``best.pt`` (``experiment.keep_best``) the export
-takes that policy and its score, ``eval_best.json``, as the model's ``eval.json``.
+The export is the run's checkpoint without the replay buffer (which is most of its size; sizes:
+docs/training.md, Checkpoints and resume), plus the run's ``config.yaml`` and ``eval.json``.
+``python -m marine_rl.evaluate <out dir>`` loads it like a run directory. From ``best.pt``
+(``experiment.keep_best``) the export takes that policy and its score, ``eval_best.json``, as the
+model's ``eval.json``.
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ import shutil
 import sys
 from pathlib import Path
 
+from marine_rl.errors import ConfigError
 from marine_rl.experiment.checkpoint import (
     BEST_NAME,
     CHECKPOINT_NAME,
     load_checkpoint,
     save_checkpoint,
 )
-from marine_rl.errors import ConfigError
 
 
 def export_run(source: Path, out_dir: Path) -> Path:

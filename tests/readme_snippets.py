@@ -22,10 +22,14 @@ def main(path: str) -> None:
     os.environ.setdefault("MARINE_RL_MODELS", str(readme.parent / "models"))
     blocks = snippets(readme.read_text())
     namespace: dict = {}
+    cwd = Path.cwd()
     with tempfile.TemporaryDirectory() as tmp:
         os.chdir(tmp)
-        for i, code in enumerate(blocks):
-            exec(compile(code, f"{readme.name}[python block {i}]", "exec"), namespace)
+        try:
+            for i, code in enumerate(blocks):
+                exec(compile(code, f"{readme.name}[python block {i}]", "exec"), namespace)
+        finally:
+            os.chdir(cwd)
     print(f"{len(blocks)} README python blocks ran")
 
 

@@ -25,8 +25,11 @@ def test_joblib_multirun_trains_two_seeds_in_parallel(tmp_path):
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
     out = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
-    results = [json.loads((sweep / str(i) / "eval.json").read_text()) for i in (0, 1)]
-    configs = [(sweep / str(i) / "config.yaml").read_text() for i in (0, 1)]
+    # one subdir per job: <scenario>_<algo>_seed<seed>_<job number>
+    jobs = [sweep / f"navigation_maddpg_seed{i}_{i}" for i in (0, 1)]
+    assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == [p.name for p in jobs]
+    results = [json.loads((job / "eval.json").read_text()) for job in jobs]
+    configs = [(job / "config.yaml").read_text() for job in jobs]
     assert "seed: 0" in configs[0] and "seed: 1" in configs[1]
     assert all(r["frames"] >= 400 for r in results)
-    assert "joblib" in (sweep / "0" / ".hydra" / "hydra.yaml").read_text().lower()
+    assert "joblib" in (jobs[0] / ".hydra" / "hydra.yaml").read_text().lower()

@@ -1,6 +1,6 @@
 defaults:
   - channel_schema
   - _self_
-# Binary symmetric channel: each message bit flips with probability p_e (SPEC C2).
+# Binary symmetric channel: each message bit flips with probability p_e.
 name: bsc
 p_e: 0.1

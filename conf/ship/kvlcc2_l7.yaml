@@ -1,6 +1,6 @@
 # KVLCC2 tanker, 7 m model (scale 1/45.714): the validation profile.
 # Particulars and MMG coefficients: Yasukawa & Yoshimura (2015), J Mar Sci Technol 20:37-52,
-# tables for KVLCC2 L7 (see shared/reference/mmg.md §1.7). SI units unless the key says otherwise;
+# tables for KVLCC2 L7. SI units unless the key says otherwise;
 # names ending in _dash are non-dimensional (MMG "prime") values.
 name: kvlcc2_l7
 

@@ -3,7 +3,7 @@
 # paper's larger propeller (D_P 0.4 m) and the paper's 320 rpm limit. B 1.27 m and C_b 0.81 replace the
 # paper's B 1.3 m, C_b 0.55, which contradict ∇ 3.27 m³ (docs/dynamics.md). η = min(D_P/H_R, 1).
 # Particulars and MMG coefficients: Yasukawa & Yoshimura (2015), J Mar Sci Technol 20:37-52,
-# tables for KVLCC2 L7 (see shared/reference/mmg.md §1.7). SI units unless the key says otherwise;
+# tables for KVLCC2 L7. SI units unless the key says otherwise;
 # names ending in _dash are non-dimensional (MMG "prime") values.
 name: usv7
 

@@ -83,7 +83,7 @@ class MADDPGLoss(LossModule):
 
             # TorchRL runs a loss's forward under ExplorationType.DETERMINISTIC; the actor update
             # needs the stochastic (Gumbel-softmax) path, or a binary message head's argmax cuts
-            # the gradient to its bits (SPEC C3)
+            # the gradient to its bits
             with set_exploration_type(ExplorationType.RANDOM):
                 acted = self._act(tensordict.copy(), g, target=False)
             q_pi = self._q(acted, g, self._params("critic", g).detach())

@@ -20,12 +20,9 @@ computed per group on that layout (time last) under ``no_grad`` with the pre-upd
 critics with one Adam optimiser and gradient-norm clipping (actors and critics apart).
 Advantages are standardised per minibatch inside the loss (over the batch, per agent).
 
-Defaults (navigation, 150k frames, 64 envs, single runs, success of the deterministic policy):
-the textbook lr 5e-4 without value normalisation stays at or below the untrained policy (0.16;
-untrained ≈ 0.21, a message-ignoring policy ≈ 0.33); lr 3e-3 → 0.30 without, 0.47 with the
-PopArt-normalised critic loss; lr 5e-3 with it → 0.59 on seed 0 (1000 episodes) and on seed 1
-(init_scale 1.0; 0.5 gave 0.61 on seed 0 but failed, 0.20, on seed 1). IPPO with the same
-defaults: 0.31.
+Defaults (``MAPPOConfig``): lr 5e-3 with the PopArt-normalised critic loss (``value_norm``) and
+``init_scale`` 1.0, chosen on navigation over the textbook lr 5e-4 without value normalisation,
+which does not learn there (measurements: docs/training.md, MAPPO defaults).
 """
 
 from __future__ import annotations
@@ -45,8 +42,7 @@ from torchrl.modules import (
 )
 from torchrl.objectives import IPPOLoss, MAPPOLoss, ValueEstimators
 
-from marine_rl.algos.networks import group_dims
-from marine_rl.algos.networks import _Concat, mlp
+from marine_rl.algos.networks import _Concat, group_dims, mlp
 from marine_rl.config.algo import MAPPOConfig
 from marine_rl.errors import ConfigError
 

@@ -1,4 +1,4 @@
-"""Actors and critics for ship groups, as TensorDict modules (SPEC L1, L2, C3).
+"""Actors and critics for ship groups (MADDPG, IDDPG), as TensorDict modules.
 
 - :func:`make_actor`: per-group deterministic actor on the group's own ``observation`` and
   ``message_in``, output in [-1, 1]; with ``binary_message_dims`` the last dims are bits drawn by
@@ -55,8 +55,8 @@ class GumbelMessageHead(nn.Module):
     """Map ``[..., d + 2b]`` pre-activations to ``[..., d + b]`` actions in [-1, 1].
 
     The first d values go through tanh; each of the b message bits has two logits and is a 2-way
-    Gumbel-softmax with temperature ``tau`` (SPEC C3). A bit is always hard, ±1 (the env reads
-    > 0 as 1), in the env and in the critic; with gradients (the actor update) it is
+    Gumbel-softmax with temperature ``tau`` (as in the paper). A bit is always hard, ±1 (the env
+    reads > 0 as 1), in the env and in the critic; with gradients (the actor update) it is
     straight-through: hard forward, the relaxed value 2·p(1) − 1 backward (``straight_through``;
     False passes the relaxed value itself). Without gradients (collection, targets) the bit is
     the Gumbel sample (``sample``) or, with ``sample=False``, the argmax (exploration then comes

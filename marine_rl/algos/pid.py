@@ -7,7 +7,7 @@ observes directly instead of differencing a noisy bearing). The propeller runs a
 
 It reads only what the agents observe: in navigation the target comes from the speaker's
 one-hot observation (the PID "knows the true target"), or, with ``target="random"``, a landmark
-drawn uniformly per episode (the chance baseline of SPEC N5); in collision the ship's own goal
+drawn uniformly per episode (the chance baseline, ≈ 1/M success); in collision the ship's own goal
 bearing (it ignores the other ships). Messages are zeros.
 
 The integral term and the random target keep per-env state, reset where the root ``is_init``

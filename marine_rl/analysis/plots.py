@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from marine_rl.analysis.stats import bootstrap_ci
+
 
 def save_figure(fig, path: Path) -> Path:
     """Lay out, write (making the folder) and close ``fig``; return ``path``."""
@@ -70,8 +72,6 @@ def rates_vs_level(
     """One panel per ``(x label, {level: per-seed rates})`` (or ``{series: {level: rates}}`` for
     several lines): the mean over seeds with its 95% bootstrap interval (error bars) and the
     seeds as dots, against the level."""
-    from marine_rl.analysis.stats import bootstrap_ci
-
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2), dpi=120)
     for ax, (xlabel, data) in zip(np.atleast_1d(axes), panels, strict=True):
         nested = data and isinstance(next(iter(data.values())), dict)

@@ -1,4 +1,4 @@
-"""Communication channels between agents, as TorchRL transforms (SPEC §C)."""
+"""Communication channels between agents, as TorchRL transforms."""
 
 from marine_rl.comm.channels import (
     MESSAGE_IN,

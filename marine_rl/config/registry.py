@@ -52,6 +52,7 @@ _MADDPG_COLLISION = {
     "logit_penalty": 0.0,
 }
 
+
 @dataclass(frozen=True)
 class Scenario:
     """A scenario: schema, env, default channel, training budget and algorithm defaults.
@@ -131,37 +132,18 @@ register_algorithm(Algorithm("mappo", MAPPOConfig, "marine_rl.algos.mappo:MAPPO"
 register_algorithm(Algorithm("ippo", MAPPOConfig, "marine_rl.algos.mappo:MAPPO"))
 register_algorithm(Algorithm("pid", PIDConfig, "marine_rl.algos.pid:PIDAlgorithm"))
 
+# name, schema, env class, default channel, frames, num_envs (MADDPG defaults: navigation's)
 register_scenario(
-    Scenario(
-        "navigation",
-        NavigationConfig,
-        "marine_rl.envs.navigation:ShipNavigationEnv",
-        channel="perfect",
-        frames=400_000,
-        num_envs=64,
-        algo_defaults={"maddpg": _MADDPG_NAVIGATION, "iddpg": _MADDPG_NAVIGATION},
-    )
-)
+    Scenario("navigation", NavigationConfig, "marine_rl.envs.navigation:ShipNavigationEnv",
+             "perfect", 400_000, 64)
+)  # fmt: skip
 register_scenario(
-    Scenario(
-        "collision",
-        CollisionConfig,
-        "marine_rl.envs.collision:ShipCollisionEnv",
-        channel="awgn",
-        frames=600_000,
-        num_envs=64,
-        algo_defaults={"maddpg": _MADDPG_COLLISION, "iddpg": _MADDPG_COLLISION},
-    )
-)
+    Scenario("collision", CollisionConfig, "marine_rl.envs.collision:ShipCollisionEnv",
+             "awgn", 600_000, 64,
+             algo_defaults={"maddpg": _MADDPG_COLLISION, "iddpg": _MADDPG_COLLISION})
+)  # fmt: skip
 register_scenario(
-    Scenario(
-        "mpe_speaker_listener",
-        MPESpeakerListenerConfig,
-        "marine_rl.envs.libs.mpe:MPESerialEnv",
-        channel=None,
-        frames=500_000,
-        num_envs=32,
-        algo_defaults={"maddpg": _MADDPG_NAVIGATION, "iddpg": _MADDPG_NAVIGATION},
-        algos=("maddpg", "iddpg", "mappo", "ippo"),
-    )
-)
+    Scenario("mpe_speaker_listener", MPESpeakerListenerConfig,
+             "marine_rl.envs.libs.mpe:MPESerialEnv", None, 500_000, 32,
+             algos=("maddpg", "iddpg", "mappo", "ippo"))
+)  # fmt: skip

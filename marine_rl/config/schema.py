@@ -69,14 +69,23 @@ def _check_type(name: str, value: Any, tp: Any) -> None:
             _check_type(f"{name}[{i}]", item, args[0])
 
 
+def _wants_int(tp: Any) -> bool:
+    return tp is int or int in typing.get_args(tp)
+
+
 def validate(config: Any, prefix: str = "") -> Any:
     """Check every field of the dataclass ``config`` (type, range, choices), then its ``check``.
+
+    An integer-valued float in an integer field (``2e5``) becomes that integer.
 
     ``prefix`` (e.g. ``"scenario."``) is put before field names in messages. Returns ``config``.
     """
     hints = typing.get_type_hints(type(config))
     for f in dataclasses.fields(config):
         name, value, meta = f"{prefix}{f.name}", getattr(config, f.name), f.metadata
+        if _wants_int(hints[f.name]) and isinstance(value, float) and value.is_integer():
+            value = int(value)  # experiment.frames=2e5
+            setattr(config, f.name, value)
         _check_type(name, value, hints[f.name])
         if value is None or not meta:
             continue

@@ -21,7 +21,7 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 from omegaconf import OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import OmegaConfBaseException, ValidationError
 
 from marine_rl.config.channel import ChannelConfig
 from marine_rl.config.registry import ALGORITHMS, SCENARIOS
@@ -57,6 +57,15 @@ def register_configs() -> None:
         store.store(group="algo", name=f"{entry.name}_schema", node=entry.config)
 
 
+#: OmegaConf's wording of a failed conversion -> the schema's (:func:`~marine_rl.config.schema.
+#: validate`), so a wrong type reads the same on the command line as from Python.
+_TYPE_ERRORS = (
+    ("is not a valid bool", ": allowed true or false"),
+    ("could not be converted to Integer", " must be an integer"),
+    ("could not be converted to Float", " must be a number"),
+)
+
+
 def one_line(err: Exception) -> str:
     """A one-line message for a Hydra / OmegaConf composition error."""
     cause = err
@@ -64,6 +73,10 @@ def one_line(err: Exception) -> str:
         cause = cause.__cause__
     key = getattr(cause, "full_key", None)
     text = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
+    if key and isinstance(cause, ValidationError):
+        for omegaconf_words, ours in _TYPE_ERRORS:
+            if omegaconf_words in text:
+                return f"{key}={cause.value!r}{ours}"
     return f"{key}: {text}" if key and key not in text else text
 
 
@@ -87,6 +100,15 @@ def check_groups(overrides: Sequence[str]) -> None:
                 raise ConfigError(
                     f"{bare}={name!r} is unknown: choose one of {', '.join(choices(bare))}"
                 )
+
+
+def forced_adds(overrides: Sequence[str]) -> list[str]:
+    """``+group.field=v`` as ``++group.field=v``: set a schema field (it exists: Hydra's ``+``
+    would refuse to add it) or add a new key, whichever applies."""
+    return [
+        "+" + o if o.startswith("+") and not o.startswith("++") and "." in o.split("=", 1)[0] else o
+        for o in overrides
+    ]
 
 
 def job_overrides(overrides: Sequence[str]) -> list[list[str]]:

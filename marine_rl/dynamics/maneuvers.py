@@ -286,7 +286,7 @@ def zigzag(
 
 
 class _OneLineParser(argparse.ArgumentParser):
-    """argparse that reports a bad argument in one line (SPEC Q1) instead of usage + message."""
+    """argparse that reports a bad argument in one line instead of usage + message."""
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message}\n")

@@ -109,7 +109,7 @@ class MMG:
         KT_n2D2 = p.k_0 * nD * nD + p.k_1 * nD * u_P + p.k_2 * u_P * u_P  # K_T(J) n² D²
         X_P = self._thrust * KT_n2D2
 
-        # rudder: inflow from the singularity-free form of Yasukawa's u_R (mmg.md §1.6)
+        # rudder: Yasukawa's u_R multiplied through by u_P (u_P/J = nD), singularity-free at J = 0
         jet = torch.sqrt((u_P * u_P + self._8_over_pi * KT_n2D2).clamp(min=0.0))
         u_R = p.epsilon * torch.sqrt(
             (self._eta * (u_P + p.kappa * (jet - u_P)) ** 2 + (1.0 - self._eta) * u_P * u_P).clamp(

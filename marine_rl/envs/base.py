@@ -26,7 +26,7 @@ from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from marine_rl.config.scenario import ShipScenarioConfig
-from marine_rl.dynamics.mmg import MMG, N, PSI, U, V, initial_state, self_propulsion_revolutions
+from marine_rl.dynamics.mmg import MMG, PSI, N, U, V, initial_state, self_propulsion_revolutions
 from marine_rl.dynamics.params import ShipParams
 from marine_rl.errors import ConfigError, check_range
 

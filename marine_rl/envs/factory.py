@@ -25,7 +25,7 @@ from marine_rl.resources import load_conf
 def scenario_config(cfg: Mapping[str, Any] | ScenarioConfig | str) -> ScenarioConfig:
     """A validated scenario schema instance from a mapping (with ``name``), instance or name."""
     if isinstance(cfg, str):
-        cfg = load_conf("scenario", cfg)
+        cfg = {"name": cfg, **load_conf("scenario", cfg)}  # the thin YAML may omit its name
     if isinstance(cfg, ScenarioConfig):
         return from_mapping(type(cfg), vars(cfg), "scenario.")
     entry = get_scenario(dict(cfg).get("name"))

@@ -41,7 +41,7 @@ from marine_rl.errors import ConfigError
 from marine_rl.maritime.colregs import wrap_to_pi
 
 _REJECTION_TRIES = 32
-_REJECTION_ROUNDS = 64  # 2048 candidates per env: default geometry accepts 8.5% of them
+_REJECTION_ROUNDS = 64  # 2048 candidates per env (acceptance rate: docs/scenarios.md, Geometry)
 
 
 class ShipNavigationEnv(ShipEnvBase):
@@ -94,6 +94,7 @@ class ShipNavigationEnv(ShipEnvBase):
             heading=Unbounded((B, n), device=dev, dtype=dt),
             velocity=Unbounded((B, n, 2), device=dev, dtype=dt),
             distance=Unbounded((B, n), device=dev, dtype=dt),
+            rudder=Unbounded((B, n), device=dev, dtype=dt),
             reached=Categorical(2, (B, n), dtype=torch.bool, device=dev),
             wrong_landmark_first=Categorical(2, (B, n), dtype=torch.bool, device=dev),
             shape=sh_shape,
@@ -208,6 +209,7 @@ class ShipNavigationEnv(ShipEnvBase):
                     "heading": s[..., PSI],
                     "velocity": self._velocity(),
                     "distance": target_dist,
+                    "rudder": s[..., DELTA],
                     "reached": self.reached,
                     "wrong_landmark_first": self.wrong_first,
                 },

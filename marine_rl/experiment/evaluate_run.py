@@ -13,6 +13,7 @@ from marine_rl.experiment.checkpoint import load_checkpoint
 from marine_rl.experiment.evaluation import evaluate_policy, marl_eval_json
 from marine_rl.experiment.policy import policy_from_checkpoint
 from marine_rl.resources import find_model
+from marine_rl.viz import plot_episode
 
 
 def _with_channel(config: dict[str, Any], channel: dict[str, Any] | None) -> dict[str, Any]:
@@ -52,7 +53,5 @@ def evaluate_run(options: EvaluateConfig, channel: dict[str, Any] | None, out: P
     if options.save_trajectories:
         torch.save(rollout.exclude("collector").to_dict(), out / f"trajectories_{tag}.pt")
     if options.render:
-        from marine_rl.viz import plot_episode  # matplotlib: only when asked
-
         plot_episode(rollout[0], run.scenario_name, path=out / f"episode_{tag}.png")
     return summary

@@ -23,6 +23,7 @@ from typing import Any
 
 import torch
 import yaml
+from tensordict import TensorDict
 from torchrl.collectors import Collector
 from tqdm import tqdm
 
@@ -39,6 +40,7 @@ from marine_rl.experiment.checkpoint import (
 )
 from marine_rl.experiment.evaluation import evaluate_policy, group_returns
 from marine_rl.experiment.loggers import LOG, RunLogger
+from marine_rl.viz import animate_episode, plot_episode
 
 
 class _Stop:
@@ -128,8 +130,6 @@ class Experiment:
         """Resume from :meth:`state_dict` (the RNG states apply at the next batch's reset)."""
         self.algo.load_state_dict(state["algo"])
         if state.get("buffer") is not None:
-            from tensordict import TensorDict
-
             data = TensorDict.from_dict(
                 state["buffer"]["data"], batch_size=[state["buffer"]["size"]]
             )
@@ -218,11 +218,17 @@ class Experiment:
                 **meta,
             )
             (self.run_dir / "eval_best.json").write_text(json.dumps(best, indent=2))
-        if exp.log_animation:
-            from marine_rl.viz import plot_episode  # matplotlib: only when asked
-
-            logger.figure("final/episode", plot_episode(rollout[0], run.scenario_name), 0)
+        if exp.log_animation:  # the first final-evaluation episode, as a GIF and in TensorBoard
+            animate_episode(
+                rollout[0], run.scenario_name, self.run_dir / "final_episode.gif", **self._extras()
+            )
+            figure = plot_episode(rollout[0], run.scenario_name, **self._extras())
+            logger.figure("final/episode", figure, self.counters["frames"])
         return summary
+
+    def _extras(self) -> dict[str, Any]:
+        """What the drawing needs beyond the rollout: the hull."""
+        return {"params": getattr(self.env.base_env, "params", "usv7")}
 
     def _policy_payload(self, frames: int) -> dict[str, Any]:
         """A checkpoint of the current policy alone (no replay buffer): what ``evaluate`` loads."""

@@ -1,4 +1,4 @@
-"""COLREGs geometry as pure, batched torch functions (SPEC §A3, A6; ``reference/colregs.md``).
+"""COLREGs geometry as pure, batched torch functions (COLREGs 1972, Rules 8(b) and 13–15).
 
 Conventions: SI units (m, s, rad); earth frame x north, y east; heading ψ clockwise from north, so
 a ship at heading ψ and speed U moves with velocity U·(cos ψ, sin ψ) in (x, y). Every function
@@ -7,7 +7,7 @@ broadcasts over arbitrary leading dims and works on any float dtype and device.
 Encounter classification (Rules 13–15) is computed from dot and cross products of the unit heading
 vectors and the line of sight, each formula evaluated identically for the two ships, so that
 ``classify_encounter(a, b)`` and ``classify_encounter(b, a)`` agree bit for bit (pair
-reconciliation by construction, colregs.md §5.3, §5.9):
+reconciliation by construction: the two ships of a pair never disagree on its label):
 
 - overtaking: one ship lies more than ``overtaking_abaft`` (22.5°) abaft the other's beam (Rule 13,
   sternlight sector 135°), and they are closing; the ship astern gives way;
@@ -31,13 +31,13 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-#: Rule 14 "ahead or nearly ahead": masthead lights in line, ±6° (colregs.md §5.1) [rad].
+#: Rule 14(b) "ahead or nearly ahead": masthead lights in line, commonly taken as ±6° [rad].
 HEAD_ON_BEARING = math.radians(6.0)
 #: Reciprocal-course tolerance for head-on [rad]; 2 × 6° is implied by the two bearing tests.
 HEAD_ON_COURSE = math.radians(12.0)
 #: Rule 13 "more than 22.5° abaft her beam" (sidelight / sternlight boundary 112.5°) [rad].
 OVERTAKING_ABAFT = math.radians(22.5)
-#: Rule 8(b) "readily apparent" course alteration: lower end of the 15–30° band of colregs.md §5.8.
+#: Rule 8(b) "readily apparent" course alteration: the lower end of the usual 15–30° reading [rad].
 READILY_APPARENT_TURN = math.radians(15.0)
 #: Risk gate, TUD_RL's 0.75 nm / 15 min (KVLCC2, L = 320 m) Froude-scaled to L = 7 m [m], [s].
 RISK_DCPA = 30.0
@@ -280,7 +280,7 @@ def freeze_at_onset(
     risk_now: Tensor,
     release: Tensor,
 ) -> FrozenLabel:
-    """One step of label freezing (colregs.md §5.9), stateless: the caller keeps the state.
+    """One step of label freezing at the onset of risk, stateless: the caller keeps the state.
 
     A frozen label is kept until ``release`` (typically: the pair has passed CPA and is opening,
     e.g. not closing). An unfrozen pair freezes the current label at the onset of ``risk_now``
@@ -296,7 +296,7 @@ def freeze_at_onset(
 
 
 # ------------------------------------------------------------------------------------------------
-# Compliance over trajectories (metrics, SPEC A6)
+# Compliance over trajectories (episode metrics)
 # ------------------------------------------------------------------------------------------------
 
 
@@ -425,7 +425,7 @@ def colregs_compliance(
     min_change: float = READILY_APPARENT_TURN,
     overtaking_either_side: bool = True,
 ) -> Compliance:
-    """COLREGs compliance of give-way ships over an episode (SPEC A6).
+    """COLREGs compliance of give-way ships over an episode (Rules 8(b), 13–15).
 
     ``position [..., T, n, 2]`` [m], ``heading [..., T, n]`` [rad], ``encounter`` and ``role``
     ``[..., n, n]`` (frozen labels, e.g. from :func:`freeze_at_onset`), ``start_index [..., n, n]``

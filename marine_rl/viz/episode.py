@@ -27,9 +27,6 @@ from tensordict import TensorDictBase
 
 from marine_rl.dynamics.params import ShipParams
 
-# δ/δ_max in the ship observation of ShipNavigationEnv, whose info has no "rudder".
-_OBS_RUDDER = 3
-
 
 @dataclass
 class Episode:
@@ -154,15 +151,12 @@ def episode_arrays(
     position = _frames(td, ("ships", "info", "position"))
     heading = _frames(td, ("ships", "info", "heading"))
     velocity = _frames(td, ("ships", "info", "velocity"))
-    obs = _frames(td, ("ships", "observation"))
-    if position is None or heading is None or velocity is None or obs is None:
-        raise ValueError(
-            "rollout lacks ('ships', 'info', 'position'/'heading'/'velocity') or"
-            " ('ships', 'observation'): is it a rollout of ShipNavigationEnv/ShipCollisionEnv?"
-        )
     rudder = _frames(td, ("ships", "info", "rudder"))
-    if rudder is None:
-        rudder = obs[..., _OBS_RUDDER] * ship.delta_max
+    if position is None or heading is None or velocity is None or rudder is None:
+        raise ValueError(
+            "rollout lacks ('ships', 'info', 'position'/'heading'/'velocity'/'rudder'): "
+            "is it a rollout of a ship env?"
+        )
 
     n = position.shape[1]
     landmarks = _np(landmarks)

@@ -4,11 +4,13 @@ import pytest
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from marine_rl.algos.maddpg import MADDPG, MADDPGConfig, group_dims
-from marine_rl.algos.networks import GumbelMessageHead
+from marine_rl.algos import MADDPG, Algorithm, MADDPGLoss, make_algo
+from marine_rl.algos.networks import GumbelMessageHead, group_dims
+from marine_rl.config.algo import MADDPGConfig
+from marine_rl.config.registry import ALGORITHMS
+from marine_rl.config.run import build_run_config
 from marine_rl.envs import make_env
-from marine_rl.resources import load_conf
-from marine_rl.experiment import train
+from marine_rl.experiment import Experiment, evaluate_policy, train
 
 
 def _batch(env, steps=6):
@@ -16,10 +18,48 @@ def _batch(env, steps=6):
     return env.rollout(steps, break_when_any_done=False).reshape(-1)
 
 
+def _cfg(scenario="navigation", **algo) -> MADDPGConfig:
+    """The MADDPG config a run of ``scenario`` builds: ``None`` fields take its defaults."""
+    raw = {"scenario": {"name": scenario}, "algo": {"name": "maddpg", **algo}}
+    return build_run_config(raw).algo
+
+
 def _algo(name="maddpg", scenario="navigation", channel="perfect"):
     torch.manual_seed(0)
     env = make_env(scenario, channel, num_envs=8, seed=0)
-    return MADDPG(MADDPGConfig(name=name), env, scenario, total_frames=1000), env
+    return MADDPG(_cfg(scenario, name=name), env, total_frames=1000), env
+
+
+@pytest.mark.parametrize("scenario", ["navigation", "collision"])
+def test_config_resolves_the_scenario_defaults(scenario):
+    cfg = _cfg(scenario)
+    assert isinstance(cfg, MADDPGConfig) and cfg.name == "maddpg"
+    # every None is filled but the anneal length (None: 60% of the run's frames)
+    assert [k for k, v in vars(cfg).items() if v is None] == ["noise_anneal_frames"]
+    expected = {
+        "navigation": ([64, 64, 64], [64, 64], 2e-3, 1e-2, 1024, 0.5, 1e-3),
+        "collision": ([256, 256], [128, 128], 5e-4, 1e-3, 512, 0.3, 0.0),
+    }[scenario]
+    got = (
+        cfg.actor_hidden,
+        cfg.critic_hidden,
+        cfg.lr_actor,
+        cfg.lr_critic,
+        cfg.batch_size,
+        cfg.ou_sigma,
+        cfg.logit_penalty,
+    )
+    assert got == expected and cfg.updates_per_batch == 64
+    # a value given wins over the scenario's default
+    assert _cfg(scenario, batch_size=32, lr_actor=1e-4).batch_size == 32
+    assert _cfg(scenario, name="iddpg").lr_critic == cfg.lr_critic
+    # the registry builds MADDPG for both names, through make_algo
+    env = make_env(scenario, None, num_envs=2, seed=0)
+    for name in ("maddpg", "iddpg"):
+        assert ALGORITHMS[name].config is MADDPGConfig
+        algo = make_algo(_cfg(scenario, name=name), env, 1000)
+        assert type(algo) is MADDPG and isinstance(algo, Algorithm)
+        assert algo.trainable and algo.buffer is not None and isinstance(algo.loss, MADDPGLoss)
 
 
 def test_group_dims_read_from_specs():
@@ -108,8 +148,8 @@ def test_actor_loss_reaches_the_bits_of_a_binary_message_head():
     # give the speaker no gradient at all (a BSC speaker then never learns)
     torch.manual_seed(0)
     env = make_env("navigation", "bsc", num_envs=8, seed=0)
-    cfg = MADDPGConfig(logit_penalty=0.0)  # only -Q reaches the logits
-    algo = MADDPG(cfg, env, "navigation", total_frames=1000)
+    cfg = _cfg("navigation", logit_penalty=0.0)  # only -Q reaches the logits
+    algo = MADDPG(cfg, env, total_frames=1000)
     out = algo.loss(_batch(env))
     params = list(algo.loss.actor_speaker_params.values(True, True))
     grads = torch.autograd.grad(out["loss_actor_speaker"], params)
@@ -128,8 +168,8 @@ def _raw(scenario: str, frames: int, **algo) -> dict:
     return {
         "seed": 0,
         "device": "cpu",
-        "scenario": load_conf("scenario", scenario),
-        "algo": {**load_conf("algo", "maddpg"), **algo},
+        "scenario": {"name": scenario},
+        "algo": {"name": "maddpg", **algo},
         "channel": None,
         "experiment": {
             "frames": frames,
@@ -145,14 +185,13 @@ def _raw(scenario: str, frames: int, **algo) -> dict:
 
 
 def _untrained(scenario: str, tmp_path) -> dict:
-    algo_raw = _raw(scenario, 1)
-    from marine_rl.train import build_components
-
-    run, _, _, algo = build_components(algo_raw, eval_episodes=400)
-    from marine_rl.experiment import evaluate_policy
-
-    env = make_env(scenario, None, num_envs=400, seed=run.experiment.eval_seed + 1)
-    summary, _, _ = evaluate_policy(env, algo.policy, scenario, run.experiment.eval_seed + 1)
+    """The final evaluation (400 episodes, seed eval_seed + 1) of the policy training starts
+    from: the experiment seeds torch before building the networks, as ``train`` does."""
+    exp = Experiment(_raw(scenario, 1), tmp_path, eval_episodes=400)
+    seed = exp.config.experiment.eval_seed + 1
+    env = make_env(scenario, None, num_envs=400, seed=seed)
+    summary, _, _ = evaluate_policy(env, exp.algo.policy, seed)
+    assert exp.evaluate(400) == summary  # the same episodes through the experiment
     return summary
 
 
@@ -198,7 +237,7 @@ def test_logit_penalty_pulls_a_saturated_actor_back():
     for penalty in (0.0, 1e-3):
         torch.manual_seed(0)
         env = make_env("navigation", "perfect", num_envs=8, seed=0)
-        algo = MADDPG(MADDPGConfig(logit_penalty=penalty), env, "navigation", total_frames=1000)
+        algo = MADDPG(_cfg("navigation", logit_penalty=penalty), env, total_frames=1000)
         bias = [p for p in algo.loss.actor_ships_params.values(True, True) if p.ndim == 1][-1]
         with torch.no_grad():
             bias.fill_(20.0)  # tanh(20) = 1 - 8e-18: saturated

@@ -2,16 +2,22 @@
 deterministic evaluation policy, a smoke training run and config validation."""
 
 import json
+from dataclasses import asdict
 
 import pytest
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from marine_rl.algos import ALGOS, make_algo
-from marine_rl.algos.mappo import MAPPO, MAPPOConfig
+from marine_rl.algos import Algorithm, make_algo
+from marine_rl.algos.mappo import MAPPO
+from marine_rl.config.algo import MAPPOConfig
+from marine_rl.config.registry import ALGORITHMS
+from marine_rl.config.run import build_run_config
+from marine_rl.config.schema import validate
+from marine_rl.config.store import compose
 from marine_rl.envs import make_env
-from marine_rl.resources import load_conf
 from marine_rl.errors import ConfigError
+from marine_rl.resources import load_conf
 
 SMALL = {"epochs": 2, "minibatch_size": 100}
 T = 20  # steps per env of a test batch
@@ -25,6 +31,11 @@ def collect(env, policy, steps=None):
         )
 
 
+def resolved(scenario: str, name: str):
+    """The algorithm config a run of ``scenario`` would build (defaults filled in)."""
+    return build_run_config({"scenario": {"name": scenario}, "algo": {"name": name}}).algo
+
+
 def actor_params(algo):
     return torch.cat([p.detach().flatten().clone() for p in algo.policy.parameters()])
 
@@ -35,7 +46,8 @@ def actor_params(algo):
 def test_update_finite_and_moves_actors(scenario, name):
     torch.manual_seed(0)
     env = make_env(scenario, "perfect", num_envs=8, seed=0)
-    algo = MAPPO(MAPPOConfig(name=name, **SMALL), env, scenario, 1000)
+    algo = MAPPO(MAPPOConfig(name=name, **SMALL), env, 1000)
+    assert isinstance(algo, Algorithm) and algo.trainable and algo.buffer is None
     batch = collect(env, algo.explore_policy, steps=T)
     assert batch.shape == (8, T)
     for g, d in algo.groups.items():
@@ -59,7 +71,7 @@ def test_advantage_is_gae_on_team_reward():
     """With γ = λ = 1 the value target of step 0 is the first episode's team return, plus the
     group's V(s') when the episode was truncated rather than terminated."""
     env = make_env("navigation", "perfect", num_envs=4, seed=1)
-    algo = MAPPO(MAPPOConfig(gamma=1.0, lmbda=1.0, **SMALL), env, "navigation", 1000)
+    algo = MAPPO(MAPPOConfig(gamma=1.0, lmbda=1.0, **SMALL), env, 1000)
     batch = collect(env, algo.policy)
     algo.advantages(batch)
     done = batch["next", "done"][..., 0]
@@ -75,8 +87,8 @@ def test_advantage_is_gae_on_team_reward():
 
 def test_mappo_critic_reads_state_ippo_reads_own_observation():
     env = make_env("navigation", "perfect", num_envs=4, seed=0)
-    mappo = MAPPO(MAPPOConfig(name="mappo"), env, "navigation", 1000)
-    ippo = MAPPO(MAPPOConfig(name="ippo"), env, "navigation", 1000)
+    mappo = MAPPO(MAPPOConfig(name="mappo"), env, 1000)
+    ippo = MAPPO(MAPPOConfig(name="ippo"), env, 1000)
     for g in mappo.groups:
         assert list(mappo.loss[g].critic_network.in_keys) == ["state"]
         assert "state" not in ippo.loss[g].critic_network.in_keys
@@ -107,7 +119,8 @@ def test_mappo_critic_reads_state_ippo_reads_own_observation():
 
 def test_policy_deterministic_is_tanh_of_loc_and_state_round_trip():
     env = make_env("collision", None, num_envs=4, seed=0)
-    algo = make_algo(load_conf("algo", "ippo"), env, "collision", 1000)
+    algo = make_algo(resolved("collision", "ippo"), env, 1000)
+    assert isinstance(algo, MAPPO) and algo.cfg.name == "ippo"
     td = env.reset()
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         a = algo.policy(td.clone())
@@ -115,7 +128,7 @@ def test_policy_deterministic_is_tanh_of_loc_and_state_round_trip():
     torch.testing.assert_close(a["ships", "action"], b["ships", "action"])
     torch.testing.assert_close(a["ships", "action"], a["ships", "loc"].tanh())
 
-    other = make_algo(load_conf("algo", "ippo"), env, "collision", 1000)
+    other = make_algo(resolved("collision", "ippo"), env, 1000)
     algo.update(collect(env, algo.explore_policy, steps=10))
     other.load_state_dict(algo.state_dict())
     assert torch.equal(actor_params(algo), actor_params(other))
@@ -128,8 +141,8 @@ def test_smoke_training_writes_eval(tmp_path):
     raw = {
         "seed": 0,
         "device": "cpu",
-        "scenario": load_conf("scenario", "navigation"),
-        "algo": load_conf("algo", "mappo"),
+        "scenario": {"name": "navigation"},
+        "algo": {"name": "mappo"},
         "channel": None,
         "experiment": {
             "frames": 1000,
@@ -151,11 +164,16 @@ def test_smoke_training_writes_eval(tmp_path):
 
 def test_registered_and_yaml_complete():
     for name in ("mappo", "ippo"):
-        assert ALGOS[name] == (MAPPOConfig, MAPPO)
+        assert ALGORITHMS[name].config is MAPPOConfig
+        assert ALGORITHMS[name].algo_class() is MAPPO
+        # the YAML files are thin: a defaults list naming the schema (ippo: mappo's, renamed)
         conf = load_conf("algo", name)
-        assert next(iter(conf)) == "name" and conf["name"] == name
-        assert set(conf) == set(MAPPOConfig.__dataclass_fields__)
-        MAPPOConfig(**conf).validate()
+        assert conf == ({} if name == "mappo" else {"name": "ippo"})
+        validate(MAPPOConfig(**conf), "algo.")
+        composed = compose("config", ["+scenario=navigation", f"+algo={name}"])["algo"]
+        assert composed == asdict(MAPPOConfig(name=name))
+        assert set(composed) == set(MAPPOConfig.__dataclass_fields__)
+        assert resolved("navigation", name) == MAPPOConfig(name=name)
 
 
 @pytest.mark.parametrize(
@@ -179,5 +197,5 @@ def test_registered_and_yaml_complete():
 )
 def test_bad_config_names_field(field, value):
     with pytest.raises(ConfigError, match=rf"^algo\.{field}=") as err:
-        MAPPOConfig(**{field: value}).validate()
+        validate(MAPPOConfig(**{field: value}), "algo.")
     assert "\n" not in str(err.value)

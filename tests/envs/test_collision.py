@@ -9,10 +9,11 @@ from torchrl.envs.utils import check_env_specs, step_mdp
 
 from marine_rl.algos.pid import PIDPolicy
 from marine_rl.dynamics.mmg import DELTA, PSI, N, R, U, V
-from marine_rl.envs.collision import OBS_DIM, ShipCollisionEnv
-from marine_rl.maritime.colregs import Encounter, wrap_to_pi
+from marine_rl.envs.collision import ShipCollisionEnv
 from marine_rl.errors import ConfigError
+from marine_rl.maritime.colregs import Encounter, wrap_to_pi
 
+OBS_DIM = 11  # the ship observation's width (env.ship_obs_dim)
 SHIPS = ("ships", "observation")
 MSG_IN = ("ships", "message_in")
 ACTION = ("ships", "action")
@@ -51,6 +52,7 @@ def first_done(td) -> torch.Tensor:
 def test_check_env_specs(n_ships, num_envs, binary):
     env = ShipCollisionEnv(num_envs, n_ships=n_ships, binary_messages=binary, seed=0)
     check_env_specs(env, seed=0)
+    assert env.ship_obs_dim == OBS_DIM
     assert env.reset_keys == ["_reset"]
     assert env.full_action_spec[ACTION].shape == (num_envs, n_ships, 2 + 3)
     assert env.full_observation_spec[SHIPS].shape == (num_envs, n_ships, OBS_DIM)
@@ -72,6 +74,29 @@ def test_observation_layout():
     td = env.reset()
     obs, s, r2 = td[SHIPS], env.ship_state, env.encounter_cfg.r2
     # [δ/δmax, β/π, sin ψ, cos ψ, x/R2, y/R2, d/R2, θ/π, u/U0, v/U0, r·L/U0]
+    layout = env.observation_layout
+    assert list(layout) == [
+        "delta",
+        "beta",
+        "sin_psi",
+        "cos_psi",
+        "x",
+        "y",
+        "goal_distance",
+        "goal_bearing",
+        "u",
+        "v",
+        "r",
+    ]
+    assert [sl.start for sl in layout.values()] == list(range(OBS_DIM))
+    assert layout["goal_bearing"] == slice(7, 8) and layout["u"] == slice(8, 9)
+    U0 = env.cruise_speed
+    assert U0 == env.params.cruise_speed == pytest.approx(1.179)
+    assert env.encounter_cfg.speed == U0  # speed None: the sampler gets the cruise speed
+    assert ShipCollisionEnv(1, speed=0.8).encounter_cfg.speed == 0.8
+    torch.testing.assert_close(obs[..., 8], s[..., U] / U0)
+    torch.testing.assert_close(obs[..., 9], s[..., V] / U0)
+    torch.testing.assert_close(obs[..., 10], s[..., R] * env.params.L / U0)
     torch.testing.assert_close(obs[..., 0], s[..., DELTA] / env.params.delta_max)
     torch.testing.assert_close(obs[..., 4:6] * r2, td[INFO]["position"])
     d = torch.linalg.vector_norm(env.goal - td[INFO]["position"], dim=-1)

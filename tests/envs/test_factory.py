@@ -6,9 +6,12 @@ from torchrl.data import Binary
 from torchrl.envs.utils import check_env_specs, step_mdp
 
 from marine_rl.comm import AWGNChannel, BinarySymmetricChannel, PerfectChannel
-from marine_rl.envs.factory import make_env, scenario_config
-from marine_rl.resources import load_conf
+from marine_rl.config.registry import get_scenario
+from marine_rl.config.store import compose
+from marine_rl.envs import make_env
+from marine_rl.envs.factory import scenario_config
 from marine_rl.errors import ConfigError
+from marine_rl.resources import load_conf
 
 SCENARIOS = ["navigation", "collision"]
 CHANNELS = ["perfect", "blocked", "bsc", "awgn"]
@@ -103,6 +106,11 @@ def test_bad_scenario_is_one_line(scenario, needle):
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_shipped_scenario_files_match_their_schema(scenario):
-    name, cfg = scenario_config(load_conf("scenario", scenario))
-    assert name == scenario
+    # the files are thin: a defaults list naming the schema, whose defaults they keep
+    assert load_conf("scenario", scenario) == {}
+    cfg = scenario_config(scenario)
+    assert cfg.name == scenario
+    assert type(cfg) is get_scenario(scenario).config
     assert cfg == type(cfg)()  # the files hold the documented defaults
+    composed = compose("config", [f"+scenario={scenario}", "+algo=pid"])["scenario"]
+    assert scenario_config(composed) == cfg

@@ -8,8 +8,8 @@ from torchrl.envs.utils import check_env_specs, step_mdp
 
 from marine_rl.algos.pid import PIDPolicy
 from marine_rl.dynamics.mmg import DELTA, PSI, R, U, V, X, Y
-from marine_rl.envs.base import CRUISE_SPEED
-from marine_rl.envs.navigation import NavigationConfig, ShipNavigationEnv
+from marine_rl.config.scenario import NavigationConfig
+from marine_rl.envs.navigation import ShipNavigationEnv
 from marine_rl.errors import ConfigError
 
 SHIPS = ("ships", "observation")
@@ -70,11 +70,25 @@ def test_observation_layout_and_speaker_one_hot():
     td = env.reset()
     obs = td[SHIPS]
     s = env.ship_state
+    U0 = env.cruise_speed
+    assert U0 == env.params.cruise_speed == pytest.approx(1.179)
     # [u/U0, v/U0, β/π, δ/δmax, r·L/U0, θ_1..θ_M / π, d_1..d_M / D_max, one-hot index]
-    torch.testing.assert_close(obs[..., 0], s[..., U] / CRUISE_SPEED)
-    torch.testing.assert_close(obs[..., 1], s[..., V] / CRUISE_SPEED)
+    layout = env.observation_layout
+    assert [(name, sl.start, sl.stop) for name, sl in layout.items()] == [
+        ("u", 0, 1),
+        ("v", 1, 2),
+        ("beta", 2, 3),
+        ("delta", 3, 4),
+        ("r", 4, 5),
+        ("bearing", 5, 8),
+        ("distance", 8, 11),
+        ("ship_index", 11, 13),
+    ]
+    assert env.ship_obs_dim == obs.shape[-1] == 13
+    torch.testing.assert_close(obs[..., 0], s[..., U] / U0)
+    torch.testing.assert_close(obs[..., 1], s[..., V] / U0)
     torch.testing.assert_close(obs[..., 3], s[..., DELTA] / env.params.delta_max)
-    torch.testing.assert_close(obs[..., 4], s[..., R] * env.params.L / CRUISE_SPEED)
+    torch.testing.assert_close(obs[..., 4], s[..., R] * env.params.L / U0)
     rel = env.landmarks.unsqueeze(1) - s[..., None, X : Y + 1]
     torch.testing.assert_close(obs[..., 8:11] * 50.0, torch.linalg.vector_norm(rel, dim=-1))
     assert bool((obs[..., 5:8].abs() <= 1).all())

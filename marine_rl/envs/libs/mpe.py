@@ -181,17 +181,11 @@ class MPESerialEnv(SerialEnv):
 
     @classmethod
     def from_config(
-        cls,
-        cfg: MPESpeakerListenerConfig,
-        *,
-        num_envs: int = 1,
-        binary_messages: bool = False,
-        device: str | torch.device = "cpu",
-        dtype: torch.dtype = torch.float32,
-        seed: int | None = None,
+        cls, cfg: MPESpeakerListenerConfig, *, num_envs: int = 1, device="cpu", **_
     ) -> MPESerialEnv:
-        """The batched env of a validated scenario config (no channel: messages are part of the
-        listener's observation)."""
+        """The batched env of a validated scenario config. The ship envs' other options
+        (``binary_messages``, ``dtype``, ``seed``) do not apply: mpe2 has no channel, its own
+        dtype and numpy seeding (``set_seed``)."""
         validate(cfg, "scenario.")
         return cls(num_envs, cfg.max_cycles, cfg.reach_distance, cfg.listener_action, device)
 

@@ -10,7 +10,7 @@ and gymnasium spaces (float32 :class:`~gymnasium.spaces.Box`) to the outside:
   received message), so ``obs[:obs_dim]`` is the env's ship observation and the rest the message.
 - actions: ``Box(-1, 1)``: the speaker's message (k values); a navigation ship's
   ``[n_cmd, δ_cmd]``; a collision ship's ``[n_cmd, δ_cmd, message (k values)]``.
-- rewards: the team reward, the same for every agent (SPEC N4, A4); terminations and truncations
+- rewards: the team reward, the same for every agent; terminations and truncations
   are the env's root flags, shared by all agents, so every agent leaves ``agents`` at the same
   step and ``agents`` is empty once the episode is over (call :meth:`reset`).
 - infos: per ship, the entries of ``("ships", "info")`` as numpy (position, heading, distance,
@@ -37,6 +37,7 @@ from torchrl.data import Binary, Bounded, TensorSpec
 from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.transforms import Transform
 
+from marine_rl import viz
 from marine_rl.config.registry import get_scenario
 from marine_rl.envs.base import ShipEnvBase
 
@@ -246,8 +247,6 @@ class ShipParallelEnv(ParallelEnv):
             return None
         if self._td is None:
             raise RuntimeError("call reset() before render()")
-        from marine_rl import viz  # matplotlib: only when rendering
-
         frames = torch.stack(self._frames, dim=1)  # [1, T+1]: states only, no "next"
         extras = viz.env_extras(self.base_env)
         return viz.render_rgb(frames, self.scenario, params=self.base_env.params, **extras)

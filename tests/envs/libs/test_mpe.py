@@ -10,15 +10,22 @@ pytest.importorskip("mpe2")
 
 from torchrl.envs.utils import check_env_specs
 
-from marine_rl.experiment.checkpoint import load_checkpoint
 from marine_rl.config.run import build_run_config
-from marine_rl.resources import load_conf
-from marine_rl.envs.libs.mpe import DEFAULT_REACH_DISTANCE, make_mpe_env, mpe_config
+from marine_rl.config.scenario import MPESpeakerListenerConfig
+from marine_rl.envs import make_env
+from marine_rl.envs.libs.mpe import LANDMARK_SIZE, LISTENER_SIZE, MPESerialEnv
 from marine_rl.errors import ConfigError
-from marine_rl.metrics import episode_metrics, summarize
 from marine_rl.experiment import train
+from marine_rl.experiment.checkpoint import load_checkpoint
+from marine_rl.resources import load_conf
 
 SCENARIO = "mpe_speaker_listener"
+DEFAULT_REACH_DISTANCE = LISTENER_SIZE + LANDMARK_SIZE  # listener size + landmark size
+
+
+def make_mpe_env(fields=None, num_envs=1, seed=0):
+    """The scenario's env through ``make_env`` with ``fields`` over the schema defaults."""
+    return make_env({"name": SCENARIO, **(fields or {})}, num_envs=num_envs, seed=seed)
 
 
 def _fixed_policy(n_envs: int, listener_dims: int = 2):
@@ -33,8 +40,11 @@ def _fixed_policy(n_envs: int, listener_dims: int = 2):
 
 
 def test_batched_env_specs_groups_and_dones():
-    env = make_mpe_env(load_conf("scenario", SCENARIO), num_envs=4, device="cpu", seed=0)
+    assert load_conf("scenario", SCENARIO) == {}  # the file keeps the schema's defaults
+    assert MPESpeakerListenerConfig().reach_distance == pytest.approx(DEFAULT_REACH_DISTANCE)
+    env = make_mpe_env(num_envs=4, seed=0)
     check_env_specs(env)
+    assert isinstance(env.base_env, MPESerialEnv)
     assert env.batch_size == (4,)
     assert env.base_env.max_steps == 25
     assert env.base_env.reach_distance == pytest.approx(DEFAULT_REACH_DISTANCE)
@@ -69,7 +79,7 @@ def test_batched_env_specs_groups_and_dones():
     ],
 )
 def test_listener_action_reaches_mpe2_as_its_force(mode, action, force):
-    env = make_mpe_env({"listener_action": mode}, num_envs=1, device="cpu", seed=0)
+    env = make_mpe_env({"listener_action": mode}, num_envs=1, seed=0)
     check_env_specs(env)
     td = env.reset()
     td.set(("speaker", "action"), torch.zeros(1, 1, 3))
@@ -80,7 +90,7 @@ def test_listener_action_reaches_mpe2_as_its_force(mode, action, force):
 
 
 def test_reward_is_minus_squared_listener_goal_distance():
-    env = make_mpe_env(None, num_envs=2, device="cpu", seed=1)
+    env = make_mpe_env(None, num_envs=2, seed=1)
     td = _fixed_policy(2)(env.reset())
     td = env.step(td)
     for i, sub in enumerate(env.base_env._envs):
@@ -92,7 +102,7 @@ def test_reward_is_minus_squared_listener_goal_distance():
 
 
 def test_seed_reproducible_and_rng_state_round_trip():
-    env = make_mpe_env(None, num_envs=3, device="cpu", seed=None)
+    env = make_mpe_env(None, num_envs=3, seed=None)
     policy = _fixed_policy(3)
     env.set_seed(7)
     a = env.rollout(25, policy, break_when_any_done=False)
@@ -111,14 +121,21 @@ def test_seed_reproducible_and_rng_state_round_trip():
 
 
 def test_metrics_target_reach():
-    env = make_mpe_env(None, num_envs=4, device="cpu", seed=0)
+    env = make_mpe_env(None, num_envs=4, seed=0)
     rollout = env.rollout(25, _fixed_policy(4), break_when_any_done=False)
     final = (-rollout.get(("next", "listener", "reward"))[:, 24, 0, 0]).sqrt()
-    per = episode_metrics(rollout, SCENARIO, reach_distance=float(final.median()))
+    per = env.base_env.episode_metrics(rollout)
+    assert per["success"].tolist() == (final < DEFAULT_REACH_DISTANCE).tolist()
+    # the metric hooks read the scenario's reach_distance
+    reach = float(final.median())
+    scorer = make_mpe_env({"reach_distance": reach}, num_envs=4, seed=0).base_env
+    assert scorer.reach_distance == reach
+    per = scorer.episode_metrics(rollout)
     torch.testing.assert_close(per["final_distance"], final)
+    torch.testing.assert_close(per["steps"], torch.full((4,), 25.0))
     assert per["success"].tolist() == (final < final.median()).tolist()
-    summary = summarize(per, SCENARIO)
-    assert summary["episodes"] == 4
+    summary = scorer.summarize(per)
+    assert summary["episodes"] == 4 and summary["reach_distance"] == reach
     assert summary["success_rate"] == pytest.approx(float(per["success"].float().mean()))
     low, high = summary["success_ci95"]
     assert low <= summary["success_rate"] <= high
@@ -137,18 +154,31 @@ def test_metrics_target_reach():
     ],
 )
 def test_bad_scenario_value_is_a_config_error(fields, match):
-    scenario = {**load_conf("scenario", SCENARIO), **fields}
+    scenario = {"name": SCENARIO, **fields}
     with pytest.raises(ConfigError, match=match) as err:
-        build_run_config({"scenario": scenario, "algo": load_conf("algo", "maddpg")})
+        build_run_config({"scenario": scenario, "algo": {"name": "maddpg"}})
     assert "\n" not in str(err.value)
     with pytest.raises(ConfigError, match=match):
-        mpe_config(scenario)
+        make_env(scenario)
 
 
 def test_pid_is_refused():
-    raw = {"scenario": load_conf("scenario", SCENARIO), "algo": load_conf("algo", "pid")}
-    with pytest.raises(ConfigError, match="pid"):
+    raw = {"scenario": {"name": SCENARIO}, "algo": {"name": "pid"}}
+    with pytest.raises(ConfigError, match="pid") as err:
         build_run_config(raw)
+    assert "\n" not in str(err.value)
+
+
+def test_a_channel_is_refused():
+    # the listener hears the speaker through its observation: no channel to put in between
+    with pytest.raises(ConfigError, match="channel") as err:
+        make_env({"name": SCENARIO}, "perfect")
+    assert "\n" not in str(err.value)
+    raw = {"scenario": {"name": SCENARIO}, "algo": {"name": "maddpg"}, "channel": {"name": "bsc"}}
+    with pytest.raises(ConfigError, match="channel") as err:
+        build_run_config(raw)
+    assert "\n" not in str(err.value)
+    assert build_run_config({**raw, "channel": None}).channel is None
 
 
 def test_smoke_training_writes_eval_json_and_resumes(tmp_path):
@@ -165,9 +195,9 @@ def test_smoke_training_writes_eval_json_and_resumes(tmp_path):
     raw = {
         "seed": 0,
         "device": "cpu",
-        "scenario": load_conf("scenario", SCENARIO),
+        "scenario": {"name": SCENARIO},
         # a small batch so that the 500 frames reach the gradient steps
-        "algo": {**load_conf("algo", "maddpg"), "batch_size": 64, "updates_per_batch": 2},
+        "algo": {"name": "maddpg", "batch_size": 64, "updates_per_batch": 2},
         "channel": None,
         "experiment": experiment,
     }

@@ -1,0 +1,1 @@
+"""Maritime logic: COLREGs geometry and the collision scenario's encounter sampler."""
