@@ -265,7 +265,10 @@ def test_export_drops_the_buffer_and_evaluates_like_the_run(tmp_path, monkeypatc
         args = [str(target), "episodes=20", "seed=5", "tag=check", f"output_dir={out}"]
         assert evaluate_main(args) == 0
         assert not (target / "eval_check.json").exists()  # outputs stay out of the model dir
-    same = [json.loads((tmp_path / f"eval_{d}" / "eval_check.json").read_text()) for d in ("run", "model")]
+    same = [
+        json.loads((tmp_path / f"eval_{d}" / "eval_check.json").read_text())
+        for d in ("run", "model")
+    ]
     assert same[0] == same[1]
 
 
@@ -281,14 +284,19 @@ def test_keep_best_saves_the_best_evaluated_policy_and_scores_it_on_the_final_ep
     for path in glob.glob(str(tmp_path / "tb" / "**" / "events.*"), recursive=True):
         acc = EventAccumulator(path)
         acc.Reload()
-        curve.update({e.step: e.value for e in acc.Scalars("eval/success_rate")})
+        if "eval/success_rate" in acc.Tags()["scalars"]:  # not the hparams table's file
+            curve.update({e.step: e.value for e in acc.Scalars("eval/success_rate")})
+    assert sorted(curve) == [400, 800, 1200]
     best = json.loads((tmp_path / "eval_best.json").read_text())
     first_best = min(f for f, v in curve.items() if v == max(curve.values()))
     assert best["frames"] == first_best and best["selection_success_rate"] == max(curve.values())
     assert best["episodes"] == summary["episodes"] == 32  # the final evaluation's episodes
     assert load_checkpoint(tmp_path / "best.pt")["frames"] == first_best
     out = tmp_path / "evaluation"
-    assert evaluate_main([str(tmp_path / "best.pt"), "episodes=8", "tag=check", f"output_dir={out}"]) == 0
+    assert (
+        evaluate_main([str(tmp_path / "best.pt"), "episodes=8", "tag=check", f"output_dir={out}"])
+        == 0
+    )
     assert json.loads((out / "eval_check.json").read_text())["checkpoint_frames"] == first_best
     export_run(tmp_path / "best.pt", tmp_path / "model")  # the best policy with its own score
     assert json.loads((tmp_path / "model" / "eval.json").read_text()) == best
@@ -341,7 +349,11 @@ def _imported_modules(importtime_stderr: str) -> set[str]:
         (["scenario.goal_radius=far"], "scenario.goal_radius", "'far' must be a number"),
         (["experiment.progress=maybe"], "experiment.progress", "'maybe': allowed true or false"),
         # out of range, also as the second value of a sweep
-        (["scenario.n_landmarks=0"], "scenario.n_landmarks", "=0 is out of range: allowed [1, inf)"),
+        (
+            ["scenario.n_landmarks=0"],
+            "scenario.n_landmarks",
+            "=0 is out of range: allowed [1, inf)",
+        ),
         (
             ["-m", "seed=0,1", "scenario.goal_radius=10,-3"],
             "scenario.goal_radius",
@@ -397,4 +409,6 @@ def test_default_run_dir_names_scenario_algo_and_seed(tmp_path):
     assert proc.returncode == 0, err[-2000:]
     (run_dir,) = (tmp_path / "outputs").glob("navigation_pid_seed2/*")
     assert (run_dir / "eval.json").is_file() and (run_dir / "config.yaml").is_file()
-    assert json.loads(out.strip().splitlines()[-1]) == json.loads((run_dir / "eval.json").read_text())
+    assert json.loads(out.strip().splitlines()[-1]) == json.loads(
+        (run_dir / "eval.json").read_text()
+    )

@@ -5,9 +5,9 @@ import math
 import pytest
 import torch
 
+from marine_rl.config.registry import get_scenario
 from marine_rl.dynamics.maneuvers import REFERENCE_DT, turning_circle, zigzag
 from marine_rl.dynamics.params import ShipParams
-from marine_rl.config.registry import get_scenario
 
 
 @pytest.mark.parametrize("scenario", ["navigation", "collision"])

@@ -326,7 +326,7 @@ def test_nan_action_raises_and_leaves_state_unchanged(where):
     [
         ({"n_ships": 1}, "n_ships"),
         ({"n_ships": 0}, "n_ships"),
-        ({"n_ships": 2.0}, "n_ships"),
+        ({"n_ships": 2.5}, "n_ships"),  # 2.0 is an integer: accepted as 2 (test below)
         ({"r1": 90.0, "r2": 50.0}, "r2"),
         ({"r1": 60.0, "r2": 60.0}, "r2"),
         ({"r1": -1.0}, "r1"),
@@ -347,3 +347,8 @@ def test_bad_config_raises_config_error_naming_field(kwargs, field):
     with pytest.raises(ConfigError, match=rf"\b{field}\b") as err:
         ShipCollisionEnv(**kwargs)
     assert "\n" not in str(err.value)
+
+
+def test_an_integer_valued_float_counts_as_an_integer():
+    env = ShipCollisionEnv(2, n_ships=3.0, seed=0)
+    assert env.n_ships == 3 and type(env.cfg.n_ships) is int

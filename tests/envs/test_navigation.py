@@ -7,8 +7,8 @@ import torch
 from torchrl.envs.utils import check_env_specs, step_mdp
 
 from marine_rl.algos.pid import PIDPolicy
-from marine_rl.dynamics.mmg import DELTA, PSI, R, U, V, X, Y
 from marine_rl.config.scenario import NavigationConfig
+from marine_rl.dynamics.mmg import DELTA, PSI, R, U, V, X, Y
 from marine_rl.envs.navigation import ShipNavigationEnv
 from marine_rl.errors import ConfigError
 

@@ -51,7 +51,9 @@ def test_shapes_and_dtypes():
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_classifier_agrees_and_frequencies_match_weights(dtype):
-    s = sample_encounters(EncounterConfig(speed=SPEED), (N,), torch.Generator().manual_seed(0), dtype=dtype)
+    s = sample_encounters(
+        EncounterConfig(speed=SPEED), (N,), torch.Generator().manual_seed(0), dtype=dtype
+    )
     lab = classify(s).encounter
     # the sampler's types are the types the COLREGs classifier assigns to the initial geometry
     assert torch.equal(lab, s.encounter)
