@@ -28,7 +28,13 @@ from omegaconf import DictConfig, OmegaConf
 
 from marine_rl.config.run import EvaluateConfig
 from marine_rl.config.schema import from_mapping
-from marine_rl.config.store import compose, forced_adds, job_overrides, register_configs
+from marine_rl.config.store import (
+    check_writable_target,
+    compose,
+    job_overrides,
+    normalize_overrides,
+    register_configs,
+)
 from marine_rl.errors import ConfigError, check_output_dir
 from marine_rl.resources import CONF_PACKAGE, find_model
 from marine_rl.train import overrides_of
@@ -51,7 +57,7 @@ def command_line(argv: list[str]) -> list[str]:
     target, options = rest[0], rest[1:]
     new_channel = any(a.startswith("+channel=") for a in options)
     options = ["+" + a if a.startswith("channel.") and not new_channel else a for a in options]
-    return forced_adds([*flags, f"target={target}", *options])
+    return normalize_overrides([*flags, f"target={target}", *options], "output_dir")
 
 
 def resolve(raw: dict[str, Any]) -> tuple[EvaluateConfig, dict[str, Any] | None]:
@@ -84,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = command_line(argv)
+        check_writable_target(args, "output_dir")
         if not any(a in args for a in ("--help", "-h", "--hydra-help")):
             for job in job_overrides(overrides_of(args)):
                 resolve(compose("evaluate", job))

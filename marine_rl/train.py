@@ -22,7 +22,13 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from marine_rl.config.run import build_run_config
-from marine_rl.config.store import compose_run, forced_adds, job_overrides, register_configs
+from marine_rl.config.store import (
+    check_writable_target,
+    compose_run,
+    job_overrides,
+    normalize_overrides,
+    register_configs,
+)
 from marine_rl.errors import ConfigError
 from marine_rl.resources import CONF_PACKAGE
 
@@ -88,8 +94,9 @@ def _task(cfg: DictConfig) -> float | None:
 
 def main() -> None:
     """Entry point of ``python -m marine_rl.train`` and ``marine-rl-train``."""
-    sys.argv = [sys.argv[0], *forced_adds(sys.argv[1:])]
+    sys.argv = [sys.argv[0], *normalize_overrides(sys.argv[1:], "experiment.output_dir")]
     try:
+        check_writable_target(sys.argv[1:], "experiment.output_dir")
         preflight(sys.argv[1:])
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -10,8 +10,13 @@ messages of :class:`~marine_rl.errors.ConfigError`.
 
 from __future__ import annotations
 
+import math
+import os
+import tempfile
+import typing
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from hydra import compose as hydra_compose
@@ -102,13 +107,79 @@ def check_groups(overrides: Sequence[str]) -> None:
                 )
 
 
-def forced_adds(overrides: Sequence[str]) -> list[str]:
-    """``+group.field=v`` as ``++group.field=v``: set a schema field (it exists: Hydra's ``+``
-    would refuse to add it) or add a new key, whichever applies."""
-    return [
-        "+" + o if o.startswith("+") and not o.startswith("++") and "." in o.split("=", 1)[0] else o
-        for o in overrides
-    ]
+def _int_fields(overrides: Sequence[str]) -> set[str]:
+    """``group.field`` of every integer field of the schemas the overrides choose."""
+    chosen = {"experiment": ExperimentConfig, "": RootConfig}
+    for o in overrides:
+        key, _, value = o.partition("=")
+        group = key.lstrip("+~")
+        if group == "scenario" and value in SCENARIOS:
+            chosen["scenario"] = SCENARIOS[value].config
+        elif group == "algo" and value in ALGORITHMS:
+            chosen["algo"] = ALGORITHMS[value].config
+    out = set()
+    for group, schema in chosen.items():
+        for name, tp in typing.get_type_hints(schema).items():
+            if tp is int or int in typing.get_args(tp):
+                out.add(f"{group}.{name}".lstrip("."))
+    return out
+
+
+def _as_int(value: str) -> str:
+    """``2e5`` / ``1.0e6`` / comma lists of them as integer literals; anything else unchanged."""
+    parts = value.split(",")
+    try:
+        numbers = [float(p) for p in parts]
+    except ValueError:
+        return value
+    if all(math.isfinite(x) and x.is_integer() for x in numbers):
+        return ",".join(str(int(x)) for x in numbers)
+    return value
+
+
+def normalize_overrides(overrides: Sequence[str], output_key: str) -> list[str]:
+    """Command-line overrides as Hydra should get them, meaning unchanged:
+
+    - ``+group.field=v`` as ``++group.field=v`` (sets a schema field, which Hydra's ``+`` would
+      refuse to add, or adds a new key);
+    - an integer field given as ``2e5`` or ``100000.0`` as ``200000`` / ``100000``;
+    - ``<output_key>=DIR`` also as ``hydra.run.dir=DIR`` (Hydra's own files go there too, not
+      into ``outputs/``), unless ``hydra.run.dir`` is given or it is a sweep.
+    """
+    ints = _int_fields(overrides)
+    out = []
+    for o in overrides:
+        key, sep, value = o.partition("=")
+        if sep and o.startswith("+") and not o.startswith("++") and "." in key:
+            key = "+" + key
+        if sep and key.lstrip("+~") in ints:
+            value = _as_int(value)
+        out.append(f"{key}{sep}{value}" if sep else o)
+    given = {o.partition("=")[0].lstrip("+~"): o.partition("=")[2] for o in out if "=" in o}
+    sweep = any(a in ("-m", "--multirun") for a in out)
+    if given.get(output_key) and "hydra.run.dir" not in given and not sweep:
+        out.append(f"hydra.run.dir={given[output_key]}")
+    return out
+
+
+def check_writable_target(overrides: Sequence[str], output_key: str) -> None:
+    """The output directory a command line names (``<output_key>`` or ``hydra.run.dir`` /
+    ``hydra.sweep.dir``) must be creatable: its nearest existing ancestor a writable directory."""
+    for o in overrides:
+        key, _, value = o.partition("=")
+        if key.lstrip("+~") not in (output_key, "hydra.run.dir", "hydra.sweep.dir") or not value:
+            continue
+        if "${" in value:
+            continue
+        path = Path(value).absolute()
+        ancestor = next(p for p in (path, *path.parents) if p.exists())
+        try:  # a probe directory, removed at once: permissions alone do not tell (root, /proc)
+            os.rmdir(tempfile.mkdtemp(prefix=".marine_rl_probe_", dir=ancestor))
+        except OSError as err:
+            raise ConfigError(
+                f"{key.lstrip('+~')}={value!r} cannot be created: {str(ancestor)!r} "
+                f"{'is not a directory' if not ancestor.is_dir() else err.strerror.lower()}"
+            ) from None
 
 
 def job_overrides(overrides: Sequence[str]) -> list[list[str]]:
