@@ -5,9 +5,11 @@
 # values a run uses, with the scenario's channel and algorithm defaults filled in.
 defaults:
   - config_schema
+  - override hydra/job_logging: disabled  # the run writes its own train.log, after its checks
   - _self_
 
 hydra:
+  output_subdir: null  # nothing in the run dir before the run's checks pass (config.yaml is ours)
   job:
     chdir: false
   run:

@@ -4,9 +4,11 @@
 # (or output_dir=…), never into the evaluated model's directory unless output_dir points there.
 defaults:
   - evaluate_schema
+  - override hydra/job_logging: disabled  # the run writes its own train.log, after its checks
   - _self_
 
 hydra:
+  output_subdir: null  # nothing in the run dir before the run's checks pass (config.yaml is ours)
   job:
     chdir: false
   run:

@@ -36,7 +36,7 @@ from marine_rl.config.store import (
     register_configs,
 )
 from marine_rl.errors import ConfigError, check_output_dir
-from marine_rl.resources import CONF_PACKAGE, find_model
+from marine_rl.resources import CONF_PACKAGE, discard_if_empty, find_model
 from marine_rl.train import overrides_of
 
 USAGE = "usage: python -m marine_rl.evaluate <run dir|model|checkpoint> [key=value ...]"
@@ -78,6 +78,7 @@ def _task(cfg: DictConfig) -> float | None:
         summary = evaluate_run(options, channel, out)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
+        discard_if_empty(out)
         if HydraConfig.get().mode.name == "MULTIRUN":
             return None
         sys.exit(2)

@@ -37,6 +37,16 @@ def load_conf(group: str, name: str) -> dict[str, Any]:
     return data
 
 
+def discard_if_empty(folder: Path) -> None:
+    """Remove ``folder`` (and its empty parents up to the first non-empty one) if it is empty:
+    what a refused start leaves of the directory Hydra made for it."""
+    for path in (folder, *folder.parents):
+        try:
+            path.rmdir()
+        except OSError:
+            return
+
+
 def model_search_path() -> list[Path]:
     """Where a model given by name is looked for: ``$MARINE_RL_MODELS`` (``:``-separated), then
     ``./models``, then the checkout's ``models/`` (beside ``conf/``)."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import sys
 from pathlib import Path
 
@@ -30,7 +31,7 @@ from marine_rl.config.store import (
     register_configs,
 )
 from marine_rl.errors import ConfigError
-from marine_rl.resources import CONF_PACKAGE
+from marine_rl.resources import CONF_PACKAGE, discard_if_empty
 
 _HYDRA_FLAGS_WITH_VALUE = (
     "--cfg",
@@ -74,15 +75,24 @@ def preflight(argv: list[str]) -> None:
 
 
 def _task(cfg: DictConfig) -> float | None:
-    from marine_rl.experiment import Experiment  # torch: loaded once the config is known good
+    from marine_rl.experiment import Experiment, RunInterrupted  # torch: once the config is good
 
     raw = OmegaConf.to_container(cfg, resolve=True)
     try:
         run = build_run_config(raw)
         out = run.experiment.output_dir or HydraConfig.get().runtime.output_dir
         summary = Experiment(run, Path(out)).run()
+    except RunInterrupted as stop:
+        overrides = [o for o in HydraConfig.get().overrides.task if "output_dir=" not in o]
+        resume = shlex.join(["python", "-m", "marine_rl.train", *overrides])
+        print(
+            f"{stop}; resume with: {resume} experiment.output_dir={shlex.quote(str(out))}",
+            file=sys.stderr,
+        )
+        sys.exit(128 + stop.signal)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
+        discard_if_empty(Path(HydraConfig.get().runtime.output_dir))
         if HydraConfig.get().mode.name == "MULTIRUN":
             return None  # a bad job of a sweep reports and the others run
         sys.exit(2)

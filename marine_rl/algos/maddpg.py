@@ -112,8 +112,11 @@ class MADDPG:
         ]
         self.optim_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr_actor)
         self.optim_critic = torch.optim.Adam(self.critic_params, lr=cfg.lr_critic)
+        # never more rows than the run collects (whole batches): the storage is allocated at once
+        per_batch = env.batch_size.numel() * env.base_env.max_steps
+        rows = min(cfg.buffer_size, -(-max(total_frames, 1) // per_batch) * per_batch)
         self.buffer = TensorDictReplayBuffer(
-            storage=LazyTensorStorage(cfg.buffer_size, device=device),
+            storage=LazyTensorStorage(rows, device=device),
             sampler=RandomSampler(),
             batch_size=cfg.batch_size,
         )

@@ -26,12 +26,16 @@ RESUMABLE_FIELDS = (
     "eval_interval",
     "eval_episodes",
     "final_eval_episodes",
+    "eval_seed",
+    "keep_best",
     "checkpoint_interval",
     "threads",
     "progress",
     "output_dir",
     "loggers",
     "log_animation",
+    "save_buffer",
+    "keep_checkpoints",
 )
 
 
@@ -54,6 +58,8 @@ class ExperimentConfig:
     output_dir: str | None = None  # None: Hydra's run dir
     loggers: list[str] = param(["tensorboard"], choices=("tensorboard", "csv"))
     log_animation: bool = False  # log an animation of one final-evaluation episode
+    save_buffer: bool = True  # checkpoints keep the replay buffer (else resume starts it empty)
+    keep_checkpoints: int = param(1, 1)  # checkpoints kept: the last one, and K - 1 before it
 
 
 @dataclass

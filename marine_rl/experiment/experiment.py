@@ -14,8 +14,11 @@ Outputs: ``config.yaml``, ``tb/`` (and ``csv/``) logs, ``checkpoint.pt``, ``eval
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -23,24 +26,37 @@ from typing import Any
 
 import torch
 import yaml
-from tensordict import TensorDict
 from torchrl.collectors import Collector
 from tqdm import tqdm
 
 from marine_rl.algos import Algorithm, make_algo
-from marine_rl.config.run import RunConfig, build_run_config
+from marine_rl.config.run import RESUMABLE_FIELDS, RunConfig, build_run_config
 from marine_rl.config.store import compose_run
 from marine_rl.envs import make_env
 from marine_rl.errors import ConfigError
 from marine_rl.experiment.checkpoint import (
     BEST_NAME,
     CHECKPOINT_NAME,
+    load_buffer,
     load_checkpoint,
+    prune_buffers,
+    save_buffer,
     save_checkpoint,
 )
 from marine_rl.experiment.evaluation import evaluate_policy, group_returns
+from marine_rl.experiment.lock import RunLock
 from marine_rl.experiment.loggers import LOG, RunLogger
+from marine_rl.experiment.resources import check_resources
 from marine_rl.viz import animate_episode, plot_episode
+
+
+class RunInterrupted(Exception):
+    """SIGTERM / SIGINT stopped the run after it checkpointed (``signal``, frames done)."""
+
+    def __init__(self, signum: int, frames: int, total: int, run_dir: Path):
+        self.signal, self.frames, self.total, self.run_dir = signum, frames, total, run_dir
+        name = signal.Signals(signum).name
+        super().__init__(f"stopped by {name} at frame {frames}/{total}; checkpoint in {run_dir}")
 
 
 class _Stop:
@@ -48,6 +64,7 @@ class _Stop:
 
     def __init__(self) -> None:
         self.requested = False
+        self.signal = 0
         self._previous = {}
 
     def __enter__(self) -> _Stop:
@@ -56,7 +73,7 @@ class _Stop:
         return self
 
     def _handle(self, signum, frame) -> None:
-        self.requested = True
+        self.requested, self.signal = True, signum
 
     def __exit__(self, *exc) -> None:
         for sig, handler in self._previous.items():
@@ -66,13 +83,43 @@ class _Stop:
 def _check_writable(run_dir: Path) -> None:
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
-        probe = run_dir / ".write_test"
-        probe.write_text("")
-        probe.unlink()
+        os.rmdir(tempfile.mkdtemp(prefix=".write_test_", dir=run_dir))
     except OSError as err:
         raise ConfigError(
             f"experiment.output_dir={str(run_dir)!r} is not writable: {err.strerror}"
         ) from None
+
+
+def check_resumable(old: dict[str, Any], run: RunConfig, path: Path) -> None:
+    """Refuse to resume a checkpoint whose config differs from ``run`` outside the budget,
+    evaluation and logging fields, naming every difference in one line."""
+    try:
+        before = _leaves(build_run_config(old).to_dict())
+    except ConfigError as err:
+        raise ConfigError(f"checkpoint {str(path)!r} has an invalid config: {err}") from None
+    after = _leaves(run.to_dict())
+    allowed = {f"experiment.{name}" for name in RESUMABLE_FIELDS}
+    changed = [
+        f"{key} {before.get(key)!r} -> {after.get(key)!r}"
+        for key in sorted(set(before) | set(after))
+        if key not in allowed and before.get(key) != after.get(key)
+    ]
+    if changed:
+        raise ConfigError(
+            f"resume refused, the checkpoint in {str(path.parent)!r} differs: {'; '.join(changed)} "
+            "(only the budget, evaluation and logging fields may change; or use another "
+            "experiment.output_dir)"
+        )
+
+
+def _leaves(config: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out = {}
+    for key, value in config.items():
+        if isinstance(value, dict):
+            out.update(_leaves(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def _message_values(batch):
@@ -95,6 +142,7 @@ class Experiment:
         self.config = config if isinstance(config, RunConfig) else build_run_config(config)
         run, exp = self.config, self.config.experiment
         self.run_dir = Path(run_dir or exp.output_dir or ".")
+        check_resources(self.config, eval_episodes)
         torch.manual_seed(run.seed)  # network initialisation
         self.env = self.make_env(exp.num_envs, run.seed)
         self.eval_env = self.make_env(eval_episodes or exp.eval_episodes, exp.eval_seed + run.seed)
@@ -116,32 +164,50 @@ class Experiment:
 
     # ---- state --------------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
-        """Everything to resume: config, algorithm, replay buffer, RNG states, counters."""
+        """The training state: config, algorithm, RNG states, counters (not the replay buffer,
+        which :meth:`save` writes beside it)."""
         return {
             "config": self.config.to_dict(),
             "algo": self.algo.state_dict(),
-            "buffer": self._buffer_state(),
+            "buffer": None,
             "rng": self._rng_state(),
             "counters": dict(self.counters),
             "frames": self.counters["frames"],
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Resume from :meth:`state_dict` (the RNG states apply at the next batch's reset)."""
+        """Resume from a checkpoint (the RNG states apply at the next batch's reset); its replay
+        buffer, if it has one, is read from the run directory."""
         self.algo.load_state_dict(state["algo"])
         if state.get("buffer") is not None:
-            data = TensorDict.from_dict(
-                state["buffer"]["data"], batch_size=[state["buffer"]["size"]]
+            load_buffer(self.run_dir, self.algo.buffer, state["buffer"])
+        elif self.algo.buffer is not None and state["counters"]["frames"] > 0:
+            print(
+                "warning: the checkpoint has no replay buffer (experiment.save_buffer=false): "
+                "training goes on with an empty one, so this is not an exact resume",
+                file=sys.stderr,
             )
-            self.algo.buffer.extend(data)
         self.counters = dict(state["counters"])
         self._resume_rng = state.get("rng")
 
-    def _buffer_state(self) -> dict | None:
-        buffer = self.algo.buffer
-        if buffer is None or len(buffer) == 0:
-            return None
-        return {"size": len(buffer), "data": buffer.storage[: len(buffer)].to_dict()}
+    def save(self) -> Path:
+        """Checkpoint: the replay buffer's filled part (``experiment.save_buffer``), then the
+        training state, then older buffers and checkpoints beyond ``keep_checkpoints`` go."""
+        exp, frames = self.config.experiment, self.counters["frames"]
+        meta = None
+        if exp.save_buffer and self.algo.buffer is not None:
+            meta = save_buffer(self.run_dir, self.algo.buffer, frames)
+        path = self.run_dir / CHECKPOINT_NAME
+        save_checkpoint(path, {**self.state_dict(), "buffer": meta})
+        prune_buffers(self.run_dir, meta["dir"] if meta else None)
+        if exp.keep_checkpoints > 1:
+            shutil.copyfile(path, self.run_dir / f"checkpoint-{frames}.pt")
+            old = sorted(
+                self.run_dir.glob("checkpoint-*.pt"), key=lambda p: int(p.stem.split("-")[1])
+            )
+            for stale in old[: -(exp.keep_checkpoints - 1)]:
+                stale.unlink()
+        return path
 
     def _rng_state(self) -> dict[str, Any]:
         """torch's global RNG, the env's ``base_env.rng`` (its ``get_state``), the transforms'."""
@@ -175,27 +241,24 @@ class Experiment:
         run, exp = self.config, self.config.experiment
         torch.set_num_threads(exp.threads)
         ckpt_path = self.run_dir / CHECKPOINT_NAME
-        resume = load_checkpoint(ckpt_path) if ckpt_path.exists() else None
-        if resume is not None:
-            old = resume["config"]
-            for part in ("scenario", "algo"):
-                if old[part]["name"] != run.to_dict()[part]["name"]:
-                    raise ConfigError(
-                        f"checkpoint {str(ckpt_path)!r} is from {part} '{old[part]['name']}', "
-                        f"this run is '{run.to_dict()[part]['name']}': use another "
-                        "experiment.output_dir"
-                    )
+        if ckpt_path.exists():  # refused before anything is written
+            check_resumable(load_checkpoint(ckpt_path)["config"], run, ckpt_path)
         _check_writable(self.run_dir)
-        (self.run_dir / "config.yaml").write_text(yaml.safe_dump(run.to_dict(), sort_keys=False))
-        if resume is not None:
-            self.load_state_dict(resume)
-        logger = RunLogger(self.run_dir, exp.loggers, run.to_dict())
-        summary: dict[str, Any] = {}
-        if self.algo.trainable and self.counters["frames"] < exp.frames:
-            summary = self._loop(logger)
-        if self.counters["frames"] >= exp.frames or not self.algo.trainable:
-            summary = self._final(logger)
-        logger.close()
+        with RunLock(self.run_dir):
+            resume = load_checkpoint(ckpt_path) if ckpt_path.exists() else None
+            config_yaml = yaml.safe_dump(run.to_dict(), sort_keys=False)
+            (self.run_dir / "config.yaml").write_text(config_yaml)
+            if resume is not None:
+                self.load_state_dict(resume)
+            logger = RunLogger(self.run_dir, exp.loggers, run.to_dict(), text_log="train.log")
+            try:
+                summary: dict[str, Any] = {}
+                if self.algo.trainable and self.counters["frames"] < exp.frames:
+                    self._loop(logger)
+                if self.counters["frames"] >= exp.frames or not self.algo.trainable:
+                    summary = self._final(logger)
+            finally:
+                logger.close()
         return summary
 
     def _final(self, logger: RunLogger) -> dict[str, Any]:
@@ -239,7 +302,7 @@ class Experiment:
             "frames": frames,
         }
 
-    def _loop(self, logger: RunLogger) -> dict[str, Any]:
+    def _loop(self, logger: RunLogger) -> None:
         run, exp, env, counters = self.config, self.config.experiment, self.env, self.counters
         frames_per_batch = exp.num_envs * env.base_env.max_steps
         remaining = exp.frames - counters["frames"]
@@ -318,12 +381,13 @@ class Experiment:
                     or step - counters["last_checkpoint"] >= exp.checkpoint_interval
                 ):
                     counters["last_checkpoint"] = step
-                    save_checkpoint(self.run_dir / CHECKPOINT_NAME, self.state_dict())
+                    self.save()
                 if finished or stop.requested:
                     break
         collector.shutdown()
         bar.close()
-        return summary
+        if stop.requested:
+            raise RunInterrupted(stop.signal, counters["frames"], exp.frames, self.run_dir)
 
     def _batch_stats(self, batch) -> dict[str, Any]:
         """Training-episode statistics of the episodes that ended in ``batch``: the scenario's

@@ -1,8 +1,8 @@
 """Run logging through TorchRL's loggers: TensorBoard (default) and CSV, plus a plain-text log.
 
 Scalars go to every logger of ``experiment.loggers``; histograms and figures to TensorBoard
-only. Progress lines (frames, return, success) go to the ``marine_rl`` Python logger, which
-Hydra writes to the run directory's ``<job>.log`` — readable where no terminal is (cluster jobs).
+only. Progress lines (frames, return, success) go to the ``marine_rl`` Python logger and, for a
+run, to its ``train.log`` — readable where no terminal is (cluster jobs).
 """
 
 from __future__ import annotations
@@ -31,7 +31,15 @@ def _flat(prefix: str, values: dict[str, Any]) -> dict[str, float]:
 class RunLogger:
     """The loggers of one run in ``run_dir`` (``tb/`` and ``csv/``)."""
 
-    def __init__(self, run_dir: Path, kinds: list[str], hparams: dict[str, Any]):
+    def __init__(
+        self, run_dir: Path, kinds: list[str], hparams: dict[str, Any], text_log: str | None = None
+    ):
+        self.text = None
+        if text_log is not None:  # plain-text progress, appended across resumes
+            self.text = logging.FileHandler(run_dir / text_log)
+            self.text.setFormatter(logging.Formatter("[%(asctime)s] %(message)s"))
+            LOG.addHandler(self.text)
+            LOG.setLevel(logging.INFO)
         self.loggers = []
         self.tb: TensorboardLogger | None = None
         if "tensorboard" in kinds:
@@ -60,6 +68,9 @@ class RunLogger:
             self.tb.experiment.add_figure(name, figure, global_step=step)
 
     def close(self) -> None:
+        if self.text is not None:
+            LOG.removeHandler(self.text)
+            self.text.close()
         if self.tb is not None:
             self.tb.experiment.flush()
             self.tb.experiment.close()

@@ -15,6 +15,7 @@ from marine_rl.config.run import RunConfig, build_run_config
 from marine_rl.envs import make_env
 from marine_rl.experiment.checkpoint import load_checkpoint
 from marine_rl.experiment.evaluation import evaluate_policy
+from marine_rl.experiment.resources import check_resources
 from marine_rl.resources import find_model
 
 
@@ -27,6 +28,7 @@ def policy_from_checkpoint(
     """(deterministic policy, env with ``num_envs`` envs seeded ``seed``, run config) of a loaded
     checkpoint; ``config`` replaces its config (e.g. another channel)."""
     run = build_run_config(config or ckpt["config"])
+    check_resources(run, num_envs)
     env = make_env(run.scenario, run.channel, num_envs=num_envs, device=run.device, seed=seed)
     algo = make_algo(run.algo, env, run.experiment.frames, run.device)
     algo.load_state_dict(ckpt["algo"])
