@@ -57,7 +57,7 @@ def command_line(argv: list[str]) -> list[str]:
     target, options = rest[0], rest[1:]
     new_channel = any(a.startswith("+channel=") for a in options)
     options = ["+" + a if a.startswith("channel.") and not new_channel else a for a in options]
-    return normalize_overrides([*flags, f"target={target}", *options], "output_dir")
+    return normalize_overrides([*flags, f"target={target}", *options], "output_dir", EvaluateConfig)
 
 
 def resolve(raw: dict[str, Any]) -> tuple[EvaluateConfig, dict[str, Any] | None]:

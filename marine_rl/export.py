@@ -16,7 +16,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from marine_rl.errors import ConfigError
+from marine_rl.errors import ConfigError, check_output_dir
 from marine_rl.experiment.checkpoint import (
     BEST_NAME,
     CHECKPOINT_NAME,
@@ -25,17 +25,24 @@ from marine_rl.experiment.checkpoint import (
 )
 
 
-def export_run(source: Path, out_dir: Path) -> Path:
+def export_run(source: Path, out_dir: Path, force: bool = False) -> Path:
     """Write ``out_dir/checkpoint.pt`` (no replay buffer) and copy the run's config and eval.
 
-    ``source``: a run directory (its final checkpoint) or a checkpoint file in one.
+    ``source``: a run directory (its final checkpoint) or a checkpoint file in one. The export
+    never writes into its source, and replaces an existing export only with ``force``.
     """
     source, out_dir = Path(source), Path(out_dir)
     run_dir = source if source.is_dir() else source.parent
     ckpt = load_checkpoint(source)
+    if out_dir.resolve() == run_dir.resolve():
+        raise ConfigError(f"out dir {str(out_dir)!r} is the run itself: export to another one")
+    if (out_dir / CHECKPOINT_NAME).exists() and not force:
+        raise ConfigError(
+            f"out dir {str(out_dir)!r} already holds a model: add --force to replace it"
+        )
+    check_output_dir("out dir", out_dir)
     ckpt.pop("format", None)
     ckpt["buffer"] = None
-    out_dir.mkdir(parents=True, exist_ok=True)
     save_checkpoint(out_dir / CHECKPOINT_NAME, ckpt)
     scores = "eval_best.json" if source.name == BEST_NAME else "eval.json"
     for name, target in (("config.yaml", "config.yaml"), (scores, "eval.json")):
@@ -45,12 +52,17 @@ def export_run(source: Path, out_dir: Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 2:
-        print("usage: python -m marine_rl.export <run dir | checkpoint> <out dir>", file=sys.stderr)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    force = "--force" in argv
+    args = [a for a in argv if a != "--force"]
+    if len(args) != 2 or any(a.startswith("-") for a in args):
+        print(
+            "usage: python -m marine_rl.export <run dir | checkpoint> <out dir> [--force]",
+            file=sys.stderr,
+        )
         return 2
     try:
-        path = export_run(Path(argv[0]), Path(argv[1]))
+        path = export_run(Path(args[0]), Path(args[1]), force)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

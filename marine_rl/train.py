@@ -104,8 +104,8 @@ def _task(cfg: DictConfig) -> float | None:
 
 def main() -> None:
     """Entry point of ``python -m marine_rl.train`` and ``marine-rl-train``."""
-    sys.argv = [sys.argv[0], *normalize_overrides(sys.argv[1:], "experiment.output_dir")]
     try:
+        sys.argv = [sys.argv[0], *normalize_overrides(sys.argv[1:], "experiment.output_dir")]
         check_writable_target(sys.argv[1:], "experiment.output_dir")
         preflight(sys.argv[1:])
     except ConfigError as err:

@@ -107,9 +107,9 @@ def check_groups(overrides: Sequence[str]) -> None:
                 )
 
 
-def _int_fields(overrides: Sequence[str]) -> set[str]:
-    """``group.field`` of every integer field of the schemas the overrides choose."""
-    chosen = {"experiment": ExperimentConfig, "": RootConfig}
+def _fields_of(overrides: Sequence[str], kind: type, root: type) -> set[str]:
+    """``group.field`` of every field of type ``kind`` in the schemas the overrides choose."""
+    chosen = {"experiment": ExperimentConfig, "": root}
     for o in overrides:
         key, _, value = o.partition("=")
         group = key.lstrip("+~")
@@ -120,7 +120,7 @@ def _int_fields(overrides: Sequence[str]) -> set[str]:
     out = set()
     for group, schema in chosen.items():
         for name, tp in typing.get_type_hints(schema).items():
-            if tp is int or int in typing.get_args(tp):
+            if tp is kind or kind in typing.get_args(tp):
                 out.add(f"{group}.{name}".lstrip("."))
     return out
 
@@ -137,16 +137,19 @@ def _as_int(value: str) -> str:
     return value
 
 
-def normalize_overrides(overrides: Sequence[str], output_key: str) -> list[str]:
+def normalize_overrides(
+    overrides: Sequence[str], output_key: str, root: type = RootConfig
+) -> list[str]:
     """Command-line overrides as Hydra should get them, meaning unchanged:
 
     - ``+group.field=v`` as ``++group.field=v`` (sets a schema field, which Hydra's ``+`` would
       refuse to add, or adds a new key);
-    - an integer field given as ``2e5`` or ``100000.0`` as ``200000`` / ``100000``;
+    - an integer field given as ``2e5`` or ``100000.0`` as ``200000`` / ``100000``; a boolean
+      field takes ``true`` or ``false`` only (not Hydra's ``yes``, ``1``, ``on``);
     - ``<output_key>=DIR`` also as ``hydra.run.dir=DIR`` (Hydra's own files go there too, not
       into ``outputs/``), unless ``hydra.run.dir`` is given or it is a sweep.
     """
-    ints = _int_fields(overrides)
+    ints, bools = _fields_of(overrides, int, root), _fields_of(overrides, bool, root)
     out = []
     for o in overrides:
         key, sep, value = o.partition("=")
@@ -154,6 +157,8 @@ def normalize_overrides(overrides: Sequence[str], output_key: str) -> list[str]:
             key = "+" + key
         if sep and key.lstrip("+~") in ints:
             value = _as_int(value)
+        if sep and key.lstrip("+~") in bools and value.lower() not in ("true", "false"):
+            raise ConfigError(f"{key.lstrip('+~')}={value!r}: allowed true or false")
         out.append(f"{key}{sep}{value}" if sep else o)
     given = {o.partition("=")[0].lstrip("+~"): o.partition("=")[2] for o in out if "=" in o}
     sweep = any(a in ("-m", "--multirun") for a in out)

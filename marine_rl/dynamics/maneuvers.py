@@ -27,6 +27,7 @@ from marine_rl.dynamics.mmg import (
     X,
     Y,
     initial_state,
+    max_speed,
     self_propulsion_revolutions,
 )
 from marine_rl.dynamics.params import ShipParams
@@ -318,7 +319,12 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         params = ShipParams.load(args.ship)
-        check_range("speed", args.speed, 0.0, None, low_inclusive=False)
+        top = max_speed(params)  # the hull's range: what its propeller can hold
+        if not math.isfinite(args.speed) or not 0.0 < args.speed <= top:
+            raise ConfigError(
+                f"--speed={args.speed!r} is out of range for ship {params.name!r}: "
+                f"allowed (0, {top:.3f}] m/s (the speed its propeller holds at n_max)"
+            )
         check_range("dt", args.dt, 0.0, 1.0, low_inclusive=False)
         if args.manoeuvre == "turning":
             result = turning_circle(params, args.rudder, args.side, args.speed, args.dt)
@@ -328,6 +334,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     summary = result.summary()
+    bad = [k for k, v in summary.items() if isinstance(v, float) and not math.isfinite(v)]
+    if bad:
+        print(f"error: the manoeuvre gave non-finite {', '.join(bad)}: no result", file=sys.stderr)
+        return 1
     if not args.json:
         for key, value in summary.items():
             print(f"{key:>28}: {value}")

@@ -215,6 +215,24 @@ def self_propulsion_revolutions(params: ShipParams, speed: float) -> float:
     return (-b + math.sqrt(b * b - 4.0 * a * c)) / (2.0 * a)
 
 
+def max_speed(params: ShipParams) -> float:
+    """The straight-run speed [m/s] the propeller holds at its revolution limit ``n_max``."""
+    low, high = 0.0, 1.0
+    while self_propulsion_revolutions(params, high) < params.n_max and high < 1e3:
+        low, high = high, 2 * high
+    for _ in range(60):  # bisection: revolutions grow with speed
+        mid = 0.5 * (low + high)
+        low, high = (
+            (mid, high)
+            if self_propulsion_revolutions(params, mid) < params.n_max
+            else (
+                low,
+                mid,
+            )
+        )
+    return low
+
+
 def initial_state(
     batch_shape: tuple[int, ...] | torch.Size,
     *,

@@ -24,10 +24,11 @@ SHIP_CONF_DIR = CONF_DIR / "ship"
 _INF = math.inf
 # field -> (low, high, low_inclusive, high_inclusive); fields not listed may take any finite value.
 _RANGES: dict[str, tuple[float, float, bool, bool]] = {
-    "L": (0.0, _INF, False, False),
-    "B": (0.0, _INF, False, False),
-    "d": (0.0, _INF, False, False),
-    "displacement": (0.0, _INF, False, False),
+    # sizes up to the largest ships afloat (≈ 460 m): beyond them the model means nothing
+    "L": (0.0, 500.0, False, True),
+    "B": (0.0, 100.0, False, True),
+    "d": (0.0, 50.0, False, True),
+    "displacement": (0.0, 1e6, False, True),
     "C_b": (0.0, 1.0, False, True),
     "k_zz_L": (0.0, _INF, False, False),
     "rho": (0.0, _INF, False, False),
@@ -35,15 +36,15 @@ _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "m_y_dash": (0.0, _INF, True, False),
     "J_z_dash": (0.0, _INF, True, False),
     "R_0_dash": (0.0, _INF, False, False),
-    "D_p": (0.0, _INF, False, False),
+    "D_p": (0.0, 20.0, False, True),
     "t_P": (0.0, 1.0, True, False),
     "w_P0": (0.0, 1.0, True, False),
     "k_0": (0.0, _INF, False, False),
     "C_1": (0.0, _INF, True, False),
     "C_2_plus": (0.0, _INF, False, False),
     "C_2_minus": (0.0, _INF, False, False),
-    "A_R": (0.0, _INF, False, False),
-    "H_R": (0.0, _INF, False, False),
+    "A_R": (0.0, 500.0, False, True),
+    "H_R": (0.0, 30.0, False, True),
     "t_R": (0.0, 1.0, True, False),
     "gamma_R_minus": (0.0, _INF, True, False),
     "gamma_R_plus": (0.0, _INF, True, False),
@@ -51,10 +52,10 @@ _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "kappa": (0.0, _INF, True, False),
     "f_alpha": (0.0, _INF, False, False),
     "delta_max_deg": (0.0, 90.0, False, False),
-    "rudder_rate_deg_s": (0.0, _INF, False, False),
-    "n_max_rpm": (0.0, _INF, False, False),
+    "rudder_rate_deg_s": (0.0, 100.0, False, True),
+    "n_max_rpm": (0.0, 1e5, False, True),
     "T_n_s": (0.0, _INF, True, False),
-    "cruise_speed": (0.0, _INF, False, False),
+    "cruise_speed": (0.0, 30.0, False, True),
 }
 
 

@@ -13,6 +13,7 @@ from torchrl.envs import TransformedEnv
 from marine_rl.algos import make_algo
 from marine_rl.config.run import RunConfig, build_run_config
 from marine_rl.envs import make_env
+from marine_rl.errors import ConfigError
 from marine_rl.experiment.checkpoint import load_checkpoint
 from marine_rl.experiment.evaluation import evaluate_policy
 from marine_rl.experiment.resources import check_resources
@@ -28,6 +29,14 @@ def policy_from_checkpoint(
     """(deterministic policy, env with ``num_envs`` envs seeded ``seed``, run config) of a loaded
     checkpoint; ``config`` replaces its config (e.g. another channel)."""
     run = build_run_config(config or ckpt["config"])
+    trained = build_run_config(ckpt["config"]).channel
+    if trained is not None and run.channel is not None and trained.binary != run.channel.binary:
+        kind = "bits" if trained.binary else "real-valued messages"
+        raise ConfigError(
+            f"channel.name={run.channel.name!r} does not fit the policy: it was trained to send "
+            f"{kind} over '{trained.name}'; evaluate it under "
+            + ("bsc" if trained.binary else "perfect, blocked or awgn")
+        )
     check_resources(run, num_envs)
     env = make_env(run.scenario, run.channel, num_envs=num_envs, device=run.device, seed=seed)
     algo = make_algo(run.algo, env, run.experiment.frames, run.device)
