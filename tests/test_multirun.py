@@ -1,4 +1,4 @@
-"""Hydra multirun with the joblib launcher: two tiny trainings in parallel (SPEC L5)."""
+"""Hydra multirun with the joblib launcher: two tiny trainings in parallel."""
 
 import json
 import os
@@ -32,4 +32,4 @@ def test_joblib_multirun_trains_two_seeds_in_parallel(tmp_path):
     configs = [(job / "config.yaml").read_text() for job in jobs]
     assert "seed: 0" in configs[0] and "seed: 1" in configs[1]
     assert all(r["frames"] >= 400 for r in results)
-    assert "joblib" in (jobs[0] / ".hydra" / "hydra.yaml").read_text().lower()
+    assert "Joblib.Parallel" in out.stdout + out.stderr  # Hydra's launcher announced itself
