@@ -94,7 +94,8 @@ def run_case(scenario: str, n_ships: int | None, fills: list[int]) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         experiment = Experiment(raw, Path(tmp) / "run")
         experiment.run_dir.mkdir()
-        for frames in fills:
+        capacity = experiment.algo.buffer.storage.max_size  # the run's frames at most
+        for frames in sorted({min(f, capacity) for f in fills}):
             fill(experiment, frames)
             experiment.counters["frames"] = frames
             before_path = Path(tmp) / "before.pt"

@@ -25,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 from marine_rl.config.run import build_run_config
 from marine_rl.config.store import (
     check_writable_target,
-    compose_run,
+    compose,
     job_overrides,
     normalize_overrides,
     register_configs,
@@ -62,11 +62,24 @@ def overrides_of(argv: list[str]) -> list[str]:
 
 def preflight(argv: list[str]) -> None:
     """Compose and validate every job of the command line (torch-free); ``--cfg job`` prints
-    the resolved config of the first job and exits."""
+    the resolved config of the first job and exits.
+
+    Any error refuses a single run. A sweep is refused when Hydra could not compose one of its
+    jobs (an unknown key, a wrong type) or when every job is invalid; otherwise its invalid jobs
+    report their error when Hydra reaches them and the others run.
+    """
     if any(a in argv for a in ("--help", "-h", "--hydra-help", "--shell-completion", "-sc")):
         return
-    jobs = job_overrides(overrides_of(argv))
-    runs = [compose_run(job) for job in jobs]
+    runs, errors = [], []
+    for job in job_overrides(overrides_of(argv)):
+        raw = compose("config", job)  # Hydra could not run this job: refused
+        try:
+            runs.append(build_run_config(raw))
+        except ConfigError as err:
+            errors.append(err)
+    multirun = any(a in ("-m", "--multirun") for a in argv)
+    if errors and (not multirun or not runs):
+        raise errors[0]
     if "--cfg" in argv or "-c" in argv:
         flag = "--cfg" if "--cfg" in argv else "-c"
         if argv[argv.index(flag) + 1 :][:1] == ["job"]:

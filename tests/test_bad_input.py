@@ -61,7 +61,8 @@ TRAIN = [
     (["+channel=nope"], "channel"),
     (["experiment.output_dir=/proc/marine_rl_test"], "experiment.output_dir"),
     (["hydra.run.dir=/proc/marine_rl_test"], "hydra.run.dir"),
-    (["-m", "seed=0,-1"], "seed"),
+    (["-m", "seed=-1,-2"], "seed"),
+    (["-m", "seed=0,abc"], "seed"),
     (["foo=1"], "foo"),
 ]
 TRAIN_GROUPS = [

@@ -66,3 +66,23 @@ def test_evaluate_sweeps_a_channel_and_writes_outside_the_model(tmp_path):
     marl = json.loads((tmp_path / "sweep" / "0" / "eval_bsc_marl_eval.json").read_text())
     seed_run = marl["marine_rl"]["navigation"]["maddpg"]["seed_0"]
     assert len(seed_run["absolute_metrics"]["success"]) == 100
+
+
+def test_a_bad_job_of_a_sweep_reports_and_the_others_run(tmp_path):
+    out = run(
+        [
+            "marine_rl.train",
+            "-m",
+            "+scenario=navigation",
+            "+algo=pid",
+            "+experiment=smoke",
+            "seed=0,-1",
+            f"hydra.sweep.dir={tmp_path / 'sweep'}",
+        ],
+        tmp_path,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "error: seed=-1 must be an integer >= 0" in out.stderr
+    assert [p.parent.name for p in (tmp_path / "sweep").glob("*/eval.json")] == [
+        "navigation_pid_seed0_0"
+    ]

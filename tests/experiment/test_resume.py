@@ -166,3 +166,20 @@ def test_a_resume_may_extend_the_budget(tmp_path):
     assert train(run_dir, "experiment.frames=960").returncode == 0
     assert load_checkpoint(run_dir)["frames"] == 960
     assert os.path.exists(run_dir / "eval.json")
+
+
+def test_retention_keeps_the_last_checkpoints_and_one_buffer(tmp_path):
+    run_dir = tmp_path / "run"
+    assert train(run_dir, "experiment.frames=1600", "experiment.keep_checkpoints=3").returncode == 0
+    kept = sorted(p.name for p in run_dir.glob("checkpoint-*.pt"))
+    assert kept == ["checkpoint-1280.pt", "checkpoint-1600.pt"]  # with checkpoint.pt: three
+    assert [p.name for p in run_dir.glob("buffer-*")] == ["buffer-1600"]
+
+
+def test_without_the_buffer_a_resume_says_so(tmp_path):
+    run_dir = tmp_path / "run"
+    assert train(run_dir, "experiment.frames=640", "experiment.save_buffer=false").returncode == 0
+    assert load_checkpoint(run_dir)["buffer"] is None and not list(run_dir.glob("buffer-*"))
+    out = train(run_dir, "experiment.frames=960", "experiment.save_buffer=false")
+    assert out.returncode == 0
+    assert "no replay buffer" in out.stderr and "not an exact resume" in out.stderr
