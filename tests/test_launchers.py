@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
+PID_SWEEP = ["marine_rl.train", "-m", "+scenario=navigation", "+algo=pid", "+experiment=smoke"]
 
 
 def run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
@@ -21,11 +22,7 @@ def test_train_sweep_runs_every_job_with_the_launcher(tmp_path, launcher):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     out = run(
         [
-            "marine_rl.train",
-            "-m",
-            "+scenario=navigation",
-            "+algo=pid",
-            "+experiment=smoke",
+            *PID_SWEEP,
             "seed=0,1",
             f"hydra/launcher={launcher}",
             f"hydra.sweep.dir={tmp_path / 'sweep'}",
@@ -71,11 +68,7 @@ def test_evaluate_sweeps_a_channel_and_writes_outside_the_model(tmp_path):
 def test_a_bad_job_of_a_sweep_reports_and_the_others_run(tmp_path):
     out = run(
         [
-            "marine_rl.train",
-            "-m",
-            "+scenario=navigation",
-            "+algo=pid",
-            "+experiment=smoke",
+            *PID_SWEEP,
             "seed=0,-1",
             f"hydra.sweep.dir={tmp_path / 'sweep'}",
         ],

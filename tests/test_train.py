@@ -1,4 +1,4 @@
-"""Training entry point: smoke runs, TensorBoard, checkpoints, resume, bad input (SPEC L5–L8, Q)."""
+"""Training entry point: smoke runs, TensorBoard, checkpoints, resume, bad input."""
 
 import glob
 import json

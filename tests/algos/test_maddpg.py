@@ -1,4 +1,4 @@
-"""MADDPGLoss across heterogeneous groups, the Gumbel message head, learning (SPEC L1, L2, C3)."""
+"""MADDPGLoss across heterogeneous groups, the Gumbel message head, learning."""
 
 import pytest
 import torch

@@ -1,4 +1,4 @@
-"""MAPPO / IPPO (SPEC L2): updates on both scenarios, centralised vs independent critics, the
+"""MAPPO / IPPO: updates on both scenarios, centralised vs independent critics, the
 deterministic evaluation policy, a smoke training run and config validation."""
 
 import json

@@ -1,4 +1,4 @@
-"""PID baseline (SPEC L3) on both scenarios: success with the true target, chance level with a
+"""PID baseline on both scenarios: success with the true target, chance level with a
 random landmark, goals reached in collision when the ships cannot collide."""
 
 import math
@@ -47,7 +47,7 @@ def test_navigation_true_target_succeeds():
     success = last["terminated"].squeeze(-1)
     assert success.float().mean() >= 0.9  # calibrated: 1.000 over 6000 episodes
     steps = (first + 1)[success].float().mean()
-    assert 10.0 <= steps <= 14.0  # SPEC N5 (calibrated 12.97)
+    assert 10.0 <= steps <= 14.0  # the calibration target (measured 12.97, docs/scenarios.md)
 
 
 def test_navigation_true_target_with_integral_term():

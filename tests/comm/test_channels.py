@@ -1,4 +1,4 @@
-"""Channels as TorchRL transforms (SPEC §C): statistics, delay, resets, seeding, specs, config.
+"""Channels as TorchRL transforms: statistics, delay, resets, seeding, specs, config.
 
 Statistical tests use fixed seeds; every tolerance is 5 standard deviations of the estimator
 (derived in the comments), so a correct channel fails with probability < 1e-6 per assertion.

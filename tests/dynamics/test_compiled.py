@@ -1,4 +1,4 @@
-"""The compiled physics path (``compile_physics: true``) gives the eager trajectories (issue 6)."""
+"""The compiled physics path (``compile_physics: true``) gives the eager trajectories."""
 
 import torch
 

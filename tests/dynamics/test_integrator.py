@@ -1,4 +1,4 @@
-"""The integrator the scenarios train with reproduces the validation manoeuvres (issue 6)."""
+"""The integrator the scenarios train with reproduces the validation manoeuvres."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Standard manoeuvres against IMO MSC.137(76) and the KVLCC2 free-running band (SPEC D6)."""
+"""Standard manoeuvres against IMO MSC.137(76) and the KVLCC2 free-running band."""
 
 import json
 import subprocess
@@ -29,7 +29,7 @@ def test_turning_circle_meets_imo(ship, side):
     assert res["advance_L"] <= 4.5
     assert res["tactical_diameter_L"] <= 5.0
     assert 0 < res["transfer_L"] < res["tactical_diameter_L"]
-    if ship == "kvlcc2_l7":  # published free-running band for the 35° turn (SPEC D6)
+    if ship == "kvlcc2_l7":  # published free-running band for the 35° turn (docs/dynamics.md)
         assert 3.0 <= res["advance_L"] <= 3.3
         assert 3.1 <= res["tactical_diameter_L"] <= 3.4
 
@@ -46,7 +46,7 @@ def test_zigzag_meets_imo(ship):
 
 
 def test_usv7_turn_times_match_the_spec():
-    # SPEC D4: at 1.18 m/s a 35° turn through 90° takes ≈ 30 s and through 180° ≈ 57 s.
+    # At 1.18 m/s a 35° turn through 90° takes ≈ 30 s and through 180° ≈ 57 s.
     res = turning_circle(ShipParams.load("usv7"), 35.0, dt=0.25)
     assert res.time_90_s == pytest.approx(30.0, abs=2.0)
     assert res.time_180_s == pytest.approx(57.0, abs=3.0)

@@ -1,4 +1,4 @@
-"""Physics tests that a wrong MMG model would fail (SPEC D1, D3–D5)."""
+"""Physics tests that a wrong MMG model would fail."""
 
 import dataclasses
 import math
@@ -36,7 +36,7 @@ def _straight_run(p: ShipParams, dtype=torch.float64, batch=(1,)):
 
 
 def test_dimensional_values_match_the_published_l7_model():
-    # mmg.md §1.7, "Dimensional values, model L7, ρ = 1025".
+    # The Yasukawa & Yoshimura (2015) KVLCC2 coefficients made dimensional: model L7, ρ = 1025.
     p = ShipParams.load("kvlcc2_l7")
     assert p.mass == pytest.approx(3351.75, rel=1e-6)
     assert p.I_zG == pytest.approx(10264.7, rel=1e-4)
@@ -47,7 +47,7 @@ def test_dimensional_values_match_the_published_l7_model():
 
 @pytest.mark.parametrize(
     ("profile", "speed", "rps"),
-    # mmg.md §3.2 table: self-propulsion revolutions of the KVLCC2 hull.
+    # Self-propulsion revolutions of the KVLCC2 hull (docs/dynamics.md).
     [
         ("kvlcc2_l7", 1.179, 11.85),
         ("kvlcc2_l7", 0.5, 5.03),

@@ -1,4 +1,4 @@
-"""The ship-profile schema (SPEC D2, Q1)."""
+"""The ship-profile schema."""
 
 import dataclasses
 
@@ -16,7 +16,7 @@ def _raw(name: str = "usv7") -> dict:
 def test_shipped_profiles_load():
     assert {"usv7", "kvlcc2_l7"} <= set(available_profiles())
     usv, l7 = ShipParams.load("usv7"), ShipParams.load("kvlcc2_l7")
-    # usv7 is the KVLCC2 L7 hull with the paper's propeller and revolution limit (SPEC D2)
+    # usv7 is the KVLCC2 L7 hull with the paper's propeller and revolution limit (docs/dynamics.md)
     assert (usv.D_p, usv.n_max_rpm, usv.eta) == (0.4, 320.0, 1.0)
     assert l7.D_p == 0.216 and l7.eta == pytest.approx(0.216 / 0.345)
     differing = {

@@ -1,5 +1,5 @@
 """ShipCollisionEnv: specs, partial resets, seeding, message routing, rewards, non-cooperative
-mode, bad input (SPEC §A, E1)."""
+mode, bad input."""
 
 import math
 
@@ -249,7 +249,7 @@ def test_team_reward_and_done_flags():
 
 def test_colregs_reward_for_give_way_turn():
     """±r_colregs per give-way ship in its risk window: + turning to starboard by more than
-    ``turn_threshold_deg`` over the step, − otherwise (SPEC A4)."""
+    ``turn_threshold_deg`` over the step, − otherwise."""
     B = 8
     env = ShipCollisionEnv(B, seed=4, r_collision=0.0, **HEAD_ON_ONLY)
     cfg = env.cfg

@@ -1,4 +1,4 @@
-"""make_env: every scenario × channel composes into a valid TorchRL env (SPEC C2, C4, E1)."""
+"""make_env: every scenario × channel composes into a valid TorchRL env."""
 
 import pytest
 import torch

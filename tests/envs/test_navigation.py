@@ -1,4 +1,4 @@
-"""ShipNavigationEnv: specs, partial resets, seeding, messages, rewards, bad input (SPEC §N, E1)."""
+"""ShipNavigationEnv: specs, partial resets, seeding, messages, rewards, bad input."""
 
 import math
 

@@ -17,8 +17,8 @@ from marine_rl.maritime.encounters import (
 )
 
 N = 30_000
-COLLISION_DISTANCE = 7.0  # L = 2·S_r (SPEC A4)
-EPISODE_S = 140.0  # 40 control steps of 3.5 s (SPEC D4)
+COLLISION_DISTANCE = 7.0  # L = 2·S_r (paper §4.2)
+EPISODE_S = 140.0  # 40 control steps of 3.5 s
 TYPES = (Encounter.HEAD_ON, Encounter.CROSSING, Encounter.OVERTAKING)
 SPEED = 1.179  # m/s: the usv7 cruise speed (the env passes the ship's; the config default is None)
 

@@ -1,4 +1,4 @@
-"""MPE speaker–listener via TorchRL's PettingZooWrapper: specs, seeding, metric, training (E4)."""
+"""MPE speaker–listener via TorchRL's PettingZooWrapper: specs, seeding, metric, training."""
 
 import json
 

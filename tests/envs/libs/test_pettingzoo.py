@@ -1,4 +1,4 @@
-"""PettingZoo ParallelEnv view of the ship envs (SPEC E2)."""
+"""PettingZoo ParallelEnv view of the ship envs."""
 
 from __future__ import annotations
 
