@@ -8,12 +8,13 @@ filled to each of ``--fills`` frames with collected transitions, then saved both
 
 - before: the earlier format — one ``torch.save`` of the training state and the buffer rows as
   a slice of the preallocated ``buffer_size``-row storage (a slice saves its whole storage);
-- after: ``Experiment.save()`` — ``checkpoint.pt`` plus ``buffer-<frames>/`` (a memmap of the
-  filled rows, storage allocated for at most the run's frames).
+- after: ``Experiment.save()`` — ``checkpoint.pt`` plus ``buffer/`` (the filled rows in memmap
+  chunks, storage allocated for at most the run's frames; a save writes only the chunks changed
+  since the previous one, so the "after" time of each fill is that of its new rows).
 
-The share of a run's wall clock spent saving is the sum of the after-save times over the run's
-checkpoint schedule (every ``checkpoint_interval`` frames; a straight line fitted to the measured
-times against the rows stored) divided by the default run's wall clock as measured by
+The share of a run's wall clock spent saving is the time of one checkpoint's save (after the
+largest fill, ``checkpoint_interval`` more rows) times the run's checkpoints, divided by the
+default run's wall clock as measured by
 ``train_speed.py`` (``results/train_speed.json``; the two-ship collision run's for N = 4 and 6,
 which take longer, so their share is overstated).
 """
@@ -27,7 +28,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 from _harness import (
     RESULTS_DIR,
@@ -50,13 +50,15 @@ def folder_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
-def fill(experiment: Experiment, frames: int) -> None:
-    """Put ``frames`` collected transitions in the experiment's buffer (one batch, repeated)."""
+def add_rows(experiment: Experiment, count: int) -> None:
+    """Write ``count`` collected transitions into the experiment's buffer (one batch, repeated;
+    past its capacity the buffer wraps, as in training)."""
     algo, env = experiment.algo, experiment.env
     batch = env.rollout(env.base_env.max_steps, algo.explore_policy, break_when_any_done=False)
     rows = batch.select(*algo.keys).reshape(-1)
-    while len(algo.buffer) < frames:
-        algo.buffer.extend(rows[: frames - len(algo.buffer)])
+    while count > 0:
+        algo.buffer.extend(rows[: min(count, rows.shape[0])])
+        count -= min(count, rows.shape[0])
 
 
 def timed(call) -> float:
@@ -96,12 +98,12 @@ def run_case(scenario: str, n_ships: int | None, fills: list[int]) -> dict:
         experiment.run_dir.mkdir()
         capacity = experiment.algo.buffer.storage.max_size  # the run's frames at most
         for frames in sorted({min(f, capacity) for f in fills}):
-            fill(experiment, frames)
+            add_rows(experiment, frames - len(experiment.algo.buffer))
             experiment.counters["frames"] = frames
             before_path = Path(tmp) / "before.pt"
             t_before = timed(lambda p=before_path: save_before(experiment, p))
             t_after = timed(experiment.save)
-            buffer_dir = next(experiment.run_dir.glob("buffer-*"))
+            buffer_dir = experiment.run_dir / "buffer"
             rows.append(
                 {
                     "frames_stored": frames,
@@ -113,19 +115,20 @@ def run_case(scenario: str, n_ships: int | None, fills: list[int]) -> dict:
                 }
             )
             before_path.unlink()
+        exp = experiment.config.experiment
+        add_rows(experiment, exp.checkpoint_interval)  # what a checkpoint of the run adds
+        experiment.counters["frames"] += exp.checkpoint_interval
+        interval_save = timed(experiment.save)
         shutil.rmtree(experiment.run_dir)
-    exp = experiment.config.experiment
-    schedule = np.arange(exp.checkpoint_interval, exp.frames + 1, exp.checkpoint_interval)
-    stored = np.minimum(schedule, experiment.config.algo.buffer_size)
-    xs, ys = [r["frames_stored"] for r in rows], [r["after_s"] for r in rows]
-    slope, intercept = np.polyfit(xs, ys, 1) if len(xs) > 1 else (0.0, ys[0])
-    total_save = float(np.clip(intercept + slope * stored, 0.0, None).sum())
+    checkpoints = exp.frames // exp.checkpoint_interval + 1  # the last one at the end
+    total_save = checkpoints * interval_save
     wall = run_seconds(scenario)
     return {
         "scenario": scenario,
         "n_ships": experiment.env.base_env.n_ships,
         "frames": exp.frames,
-        "checkpoints": len(schedule),
+        "checkpoints": checkpoints,
+        "interval_save_s": interval_save,
         "rows": rows,
         "save_s_per_run": total_save,
         "run_wall_s": wall,

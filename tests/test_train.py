@@ -127,7 +127,9 @@ def test_sigterm_leaves_a_checkpoint_and_resume_matches_an_uninterrupted_run(tmp
         time.sleep(0.2)
     interrupted.send_signal(signal.SIGTERM)
     interrupted.wait(timeout=240)
-    assert interrupted.returncode == 0, interrupted.stderr.read()
+    err = interrupted.stderr.read()
+    assert interrupted.returncode == 128 + signal.SIGTERM, err
+    assert "stopped by SIGTERM" in err and "resume with: python -m marine_rl.train" in err
     stopped = load_checkpoint(part)
     assert 0 < stopped["frames"] < 2400, "the run must stop part-way for this test to mean anything"
     assert not (part / "eval.json").exists()
@@ -158,7 +160,7 @@ def test_sigterm_leaves_a_checkpoint_and_resume_matches_an_uninterrupted_run(tmp
         ),
         (
             ["+scenario=collision", "+algo=maddpg", "experiment.output_dir=/proc/forbidden"],
-            "is not writable",
+            "experiment.output_dir='/proc/forbidden' cannot be created",
         ),
         (
             ["+scenario=navigation", "+algo=maddpg", "experiment.keep_best=maybe"],
@@ -192,7 +194,7 @@ def test_a_checkpoint_from_another_scenario_is_refused(tmp_path):
     )
     _, err = proc.communicate(timeout=120)
     assert proc.returncode != 0
-    assert "is from scenario 'navigation', this run is 'collision'" in err
+    assert "resume refused" in err and "scenario.name 'navigation' -> 'collision'" in err
     assert len(err.strip().splitlines()) == 1
     assert (tmp_path / "checkpoint.pt").read_bytes() == before
 
@@ -355,9 +357,9 @@ def _imported_modules(importtime_stderr: str) -> set[str]:
             "=0 is out of range: allowed [1, inf)",
         ),
         (
-            ["-m", "seed=0,1", "scenario.goal_radius=10,-3"],
+            ["-m", "seed=0,1", "scenario.goal_radius=-2,-3"],  # every job: refused
             "scenario.goal_radius",
-            "scenario.goal_radius=-3.0 is out of range: allowed (0, inf)",
+            "scenario.goal_radius=-2.0 is out of range: allowed (0, inf)",
         ),
     ],
     ids=["unknown", "unknown_appended", "int", "float", "bool", "range", "range_in_sweep"],

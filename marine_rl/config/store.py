@@ -147,7 +147,8 @@ def normalize_overrides(
     - an integer field given as ``2e5`` or ``100000.0`` as ``200000`` / ``100000``; a boolean
       field takes ``true`` or ``false`` only (not Hydra's ``yes``, ``1``, ``on``);
     - ``<output_key>=DIR`` also as ``hydra.run.dir=DIR`` (Hydra's own files go there too, not
-      into ``outputs/``), unless ``hydra.run.dir`` is given or it is a sweep.
+      into ``outputs/``), unless ``hydra.run.dir`` is given or it is a sweep;
+    - ``-m`` / ``--multirun`` anywhere, first (Hydra's argparse wants it before the overrides).
     """
     ints, bools = _fields_of(overrides, int, root), _fields_of(overrides, bool, root)
     out = []
@@ -162,6 +163,8 @@ def normalize_overrides(
         out.append(f"{key}{sep}{value}" if sep else o)
     given = {o.partition("=")[0].lstrip("+~"): o.partition("=")[2] for o in out if "=" in o}
     sweep = any(a in ("-m", "--multirun") for a in out)
+    if sweep:  # Hydra's argparse wants the flag before the overrides
+        out = ["--multirun", *(a for a in out if a not in ("-m", "--multirun"))]
     if given.get(output_key) and "hydra.run.dir" not in given and not sweep:
         out.append(f"hydra.run.dir={given[output_key]}")
     return out

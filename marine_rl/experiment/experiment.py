@@ -149,6 +149,7 @@ class Experiment:
         self.algo: Algorithm = make_algo(run.algo, self.env, exp.frames, run.device)
         self.counters = {"frames": 0, "iterations": 0, "last_eval": 0, "last_checkpoint": 0}
         self._resume_rng: dict | None = None
+        self._buffer_meta: dict | None = None  # the replay buffer's record at the last save
 
     @classmethod
     def from_overrides(
@@ -181,6 +182,7 @@ class Experiment:
         self.algo.load_state_dict(state["algo"])
         if state.get("buffer") is not None:
             load_buffer(self.run_dir, self.algo.buffer, state["buffer"])
+            self._buffer_meta = state["buffer"]
         elif self.algo.buffer is not None and state["counters"]["frames"] > 0:
             print(
                 "warning: the checkpoint has no replay buffer (experiment.save_buffer=false): "
@@ -196,10 +198,11 @@ class Experiment:
         exp, frames = self.config.experiment, self.counters["frames"]
         meta = None
         if exp.save_buffer and self.algo.buffer is not None:
-            meta = save_buffer(self.run_dir, self.algo.buffer, frames)
+            meta = save_buffer(self.run_dir, self.algo.buffer, self._buffer_meta)
         path = self.run_dir / CHECKPOINT_NAME
         save_checkpoint(path, {**self.state_dict(), "buffer": meta})
-        prune_buffers(self.run_dir, meta["dir"] if meta else None)
+        prune_buffers(self.run_dir, meta)
+        self._buffer_meta = meta
         if exp.keep_checkpoints > 1:
             shutil.copyfile(path, self.run_dir / f"checkpoint-{frames}.pt")
             old = sorted(

@@ -92,7 +92,7 @@ def test_cli_bad_ship_file_is_one_line(tmp_path):
     negative.write_text(base.replace("L: 7.0 ", "L: -7.0 "))
     for path, needle in (
         (missing, "missing coefficient(s) N_vvr_dash"),
-        (negative, "L=-7.0 is out of range: allowed (0, inf)"),
+        (negative, "L=-7.0 is out of range: allowed (0, 500]"),
     ):
         out = run_cli("turning", "--ship", str(path))
         assert out.returncode != 0 and needle in out.stderr, out.stderr

@@ -35,7 +35,8 @@ def test_load_from_path_equals_load_by_name():
 @pytest.mark.parametrize(
     ("field", "value", "needle"),
     [
-        ("L", -7.0, "L=-7.0 is out of range: allowed (0, inf)"),
+        ("L", -7.0, "L=-7.0 is out of range: allowed (0, 500]"),
+        ("L", 1e300, "L=1e+300 is out of range: allowed (0, 500]"),
         ("rho", 0.0, "rho=0.0 is out of range"),
         ("t_P", 1.2, "t_P=1.2 is out of range: allowed [0, 1)"),
         ("delta_max_deg", 120.0, "delta_max_deg=120.0 is out of range: allowed (0, 90)"),

@@ -22,7 +22,7 @@ from marine_rl.experiment import (
     load_policy,
     train,
 )
-from marine_rl.experiment.checkpoint import load_checkpoint, save_checkpoint
+from marine_rl.experiment.checkpoint import load_checkpoint
 from marine_rl.resources import find_model
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
@@ -105,16 +105,21 @@ def test_state_dict_round_trip(tmp_path):
         batch = exp.env.rollout(25, exp.algo.explore_policy, break_when_any_done=False)
     exp.algo.update(batch)
     exp.counters["frames"] = batch.numel()
-    state = exp.state_dict()
+    state = exp.state_dict()  # the training state; the replay buffer is not in it
     assert set(state) == {"config", "algo", "buffer", "rng", "counters", "frames"}
-    save_checkpoint(tmp_path / "x.pt", state)
-    other = Experiment(raw(), tmp_path / "other")
+    assert state["buffer"] is None
+    exp.run_dir.mkdir(exist_ok=True)
+    saved = load_checkpoint(exp.save())  # save() writes the buffer beside the state
+    assert saved["buffer"]["size"] == 100
+    other = Experiment(raw(), tmp_path)
     with torch.no_grad():
         for p in other.algo.policy.parameters():
             p.zero_()
-    other.load_state_dict(load_checkpoint(tmp_path / "x.pt"))
+    other.load_state_dict(saved)
     assert torch.equal(params(other.algo), params(exp.algo))
     assert other.counters["frames"] == 100 and len(other.algo.buffer) == 100
+    size = len(exp.algo.buffer)
+    assert (other.algo.buffer.storage[:size] == exp.algo.buffer.storage[:size]).all()
 
 
 def test_evaluate_is_deterministic_and_matches_evaluate_policy(tmp_path):

@@ -17,7 +17,6 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from tensordict import TensorDict
 
 from marine_rl.experiment import Experiment
 from marine_rl.experiment.checkpoint import load_checkpoint
@@ -56,6 +55,14 @@ def wait_for(predicate, timeout: float = 120.0) -> None:
         time.sleep(0.05)
 
 
+def load_frames(run_dir: Path) -> int:
+    """Frames of the run's last checkpoint (0 before the first)."""
+    try:
+        return load_checkpoint(run_dir)["frames"]
+    except Exception:  # not written yet, or being replaced
+        return 0
+
+
 def leaves(tree, prefix=""):
     if isinstance(tree, dict):
         for key, value in tree.items():
@@ -85,7 +92,7 @@ def test_sigterm_then_resume_equals_the_uninterrupted_run_after_the_buffer_wrapp
 ):
     run_dir = tmp_path / "run"
     proc = train(run_dir, wait=False)
-    wait_for(lambda: (run_dir / "buffer-1280").is_dir() or proc.poll() is not None)
+    wait_for(lambda: load_frames(run_dir) >= 1280 or proc.poll() is not None)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 128 + signal.SIGTERM
@@ -105,11 +112,12 @@ def test_sigterm_then_resume_equals_the_uninterrupted_run_after_the_buffer_wrapp
     left, right = dict(leaves(a["algo"])), dict(leaves(b["algo"]))
     assert left.keys() == right.keys() and all(same(left[k], right[k]) for k in left)
     assert a["buffer"]["writer"] == b["buffer"]["writer"]
-    buffers = [
-        TensorDict.load_memmap(d / c["buffer"]["dir"])
-        for d, c in ((uninterrupted, a), (run_dir, b))
-    ]
-    assert (buffers[0] == buffers[1]).all()
+    first, second = (Experiment(c["config"], d) for d, c in ((uninterrupted, a), (run_dir, b)))
+    first.load_state_dict(a)
+    second.load_state_dict(b)
+    size = len(first.algo.buffer)
+    assert size == len(second.algo.buffer) == 1000
+    assert (first.algo.buffer.storage[:size] == second.algo.buffer.storage[:size]).all()
 
 
 def test_kill_9_at_random_moments_leaves_a_loadable_checkpoint(tmp_path):
@@ -173,13 +181,14 @@ def test_retention_keeps_the_last_checkpoints_and_one_buffer(tmp_path):
     assert train(run_dir, "experiment.frames=1600", "experiment.keep_checkpoints=3").returncode == 0
     kept = sorted(p.name for p in run_dir.glob("checkpoint-*.pt"))
     assert kept == ["checkpoint-1280.pt", "checkpoint-1600.pt"]  # with checkpoint.pt: three
-    assert [p.name for p in run_dir.glob("buffer-*")] == ["buffer-1600"]
+    named = set(load_checkpoint(run_dir)["buffer"]["chunks"].values())
+    assert {p.name for p in (run_dir / "buffer").iterdir()} == named  # nothing stale
 
 
 def test_without_the_buffer_a_resume_says_so(tmp_path):
     run_dir = tmp_path / "run"
     assert train(run_dir, "experiment.frames=640", "experiment.save_buffer=false").returncode == 0
-    assert load_checkpoint(run_dir)["buffer"] is None and not list(run_dir.glob("buffer-*"))
+    assert load_checkpoint(run_dir)["buffer"] is None and not (run_dir / "buffer").exists()
     out = train(run_dir, "experiment.frames=960", "experiment.save_buffer=false")
     assert out.returncode == 0
     assert "no replay buffer" in out.stderr and "not an exact resume" in out.stderr
