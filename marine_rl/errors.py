@@ -1,6 +1,8 @@
 """The one error type that user-facing entry points turn into a one-line message, no traceback."""
 
-import dataclasses
+import os
+import tempfile
+from pathlib import Path
 
 
 class ConfigError(ValueError):
@@ -29,29 +31,6 @@ def check_range(
     return value
 
 
-def check_bools(prefix: str, config) -> None:
-    """Raise :class:`ConfigError` for a dataclass field typed ``bool`` that holds anything else
-    (``experiment.keep_best=maybe`` arrives as the string ``'maybe'``)."""
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
-        if f.type in ("bool", bool) and not isinstance(value, bool):
-            raise ConfigError(f"{prefix}{f.name}={value!r}: allowed true or false")
-
-
-def check_fields(data, schema, scenario: str) -> None:
-    """Raise :class:`ConfigError` if the mapping ``data`` has a key that is not a field of the
-    dataclass ``schema`` of scenario ``scenario``."""
-    from dataclasses import fields
-
-    allowed = [f.name for f in fields(schema)]
-    unknown = sorted(set(data) - set(allowed))
-    if unknown:
-        raise ConfigError(
-            f"scenario.{unknown[0]} is not a field of scenario '{scenario}': "
-            f"allowed {', '.join(allowed)}"
-        )
-
-
 def check_device(field: str, text: str):
     """``torch.device(text)`` for cpu or an existing CUDA device, else :class:`ConfigError`."""
     import torch
@@ -72,15 +51,27 @@ def check_device(field: str, text: str):
     return device
 
 
-def check_output_dir(field: str, out) -> None:
-    """Create the directory ``out`` if needed; :class:`ConfigError` if it cannot be written."""
-    import os
-
+def check_writable(field: str, out, create: bool = False) -> None:
+    """:class:`ConfigError` unless the directory ``out`` can be written: a probe directory is
+    made and removed in it (``create``: after making ``out``) or, without ``create``, in its
+    nearest existing ancestor, so nothing is left behind. Permissions alone do not tell (root,
+    read-only or virtual file systems such as /proc)."""
+    out = Path(out).absolute()
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{field}={str(out)!r} is not a directory")
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        if create:
+            out.mkdir(parents=True, exist_ok=True)
+        ancestor = next(p for p in (out, *out.parents) if p.exists())
+        if not ancestor.is_dir():
+            raise ConfigError(
+                f"{field}={str(out)!r} cannot be created: {str(ancestor)!r} is a file"
+            )
+        os.rmdir(tempfile.mkdtemp(prefix=".marine_rl_probe_", dir=ancestor))
     except OSError as err:
         raise ConfigError(f"{field}={str(out)!r} cannot be created: {err.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise ConfigError(f"{field}={str(out)!r} is not writable")
+
+
+def check_output_dir(field: str, out) -> None:
+    """Create the directory ``out`` if needed; :class:`ConfigError` if it cannot be written."""
+    check_writable(field, out, create=True)

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 from marine_rl.config.schema import param
-from marine_rl.errors import ConfigError, check_range
+from marine_rl.errors import ConfigError
 
 #: Channel name -> the parameters it takes.
 CHANNEL_PARAMS: dict[str, tuple[str, ...]] = {
@@ -71,10 +70,3 @@ class ChannelConfig:
     def binary(self) -> bool:
         """Whether the channel carries bits (the talking actors then emit bits)."""
         return self.name == "bsc"
-
-
-def check_p_e(p_e: Any) -> float:
-    """``p_e`` as a float in [0, 1]."""
-    if isinstance(p_e, bool) or not isinstance(p_e, int | float):
-        raise ConfigError(f"channel.p_e={p_e!r} is not a number")
-    return check_range("channel.p_e", float(p_e), 0.0, 1.0)

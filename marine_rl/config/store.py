@@ -11,12 +11,9 @@ messages of :class:`~marine_rl.errors.ConfigError`.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import typing
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from hydra import compose as hydra_compose
@@ -31,7 +28,7 @@ from omegaconf.errors import OmegaConfBaseException, ValidationError
 from marine_rl.config.channel import ChannelConfig
 from marine_rl.config.registry import ALGORITHMS, SCENARIOS
 from marine_rl.config.run import EvaluateConfig, ExperimentConfig, RunConfig, build_run_config
-from marine_rl.errors import ConfigError
+from marine_rl.errors import ConfigError, check_writable
 from marine_rl.resources import choices
 
 CONF_MODULE = "marine_rl.conf"
@@ -177,17 +174,8 @@ def check_writable_target(overrides: Sequence[str], output_key: str) -> None:
         key, _, value = o.partition("=")
         if key.lstrip("+~") not in (output_key, "hydra.run.dir", "hydra.sweep.dir") or not value:
             continue
-        if "${" in value:
-            continue
-        path = Path(value).absolute()
-        ancestor = next(p for p in (path, *path.parents) if p.exists())
-        try:  # a probe directory, removed at once: permissions alone do not tell (root, /proc)
-            os.rmdir(tempfile.mkdtemp(prefix=".marine_rl_probe_", dir=ancestor))
-        except OSError as err:
-            raise ConfigError(
-                f"{key.lstrip('+~')}={value!r} cannot be created: {str(ancestor)!r} "
-                f"{'is not a directory' if not ancestor.is_dir() else err.strerror.lower()}"
-            ) from None
+        if "${" not in value:  # an interpolated path is Hydra's to resolve
+            check_writable(key.lstrip("+~"), value)
 
 
 def job_overrides(overrides: Sequence[str]) -> list[list[str]]:

@@ -26,7 +26,7 @@ from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from marine_rl.config.scenario import ShipScenarioConfig
-from marine_rl.dynamics.mmg import MMG, PSI, N, U, V, initial_state, self_propulsion_revolutions
+from marine_rl.dynamics.mmg import MMG, PSI, U, V, initial_state, self_propulsion_revolutions
 from marine_rl.dynamics.params import ShipParams
 from marine_rl.errors import ConfigError, check_range
 
@@ -225,9 +225,6 @@ class ShipEnvBase(EnvBase):
         s = self.ship_state
         c, sn = torch.cos(s[..., PSI]), torch.sin(s[..., PSI])
         return torch.stack((s[..., U] * c - s[..., V] * sn, s[..., U] * sn + s[..., V] * c), -1)
-
-    def _rev_fraction(self) -> torch.Tensor:
-        return self.ship_state[..., N] / self.params.n_max
 
     def _set_seed(self, seed: int | None) -> None:
         self.rng.manual_seed(0 if seed is None else int(seed))

@@ -32,10 +32,9 @@ def evaluate_policy(
         )
     per_episode = base.episode_metrics(rollout)
     summary = base.summarize(per_episode)
-    end = first_episode_end(rollout)
-    returns = rollout.get(episode_reward_key(rollout))[..., 0, 0]
-    first = rollout.get(("next", "done"))[..., 0].float().argmax(-1)
-    summary["return_mean"] = float(returns[torch.arange(len(end)), first].mean())
+    returns = rollout.get(episode_reward_key(rollout))[..., 0, 0]  # [E, T]
+    first = rollout.get(("next", "done"))[..., 0].float().argmax(-1)  # each env's first done
+    summary["return_mean"] = float(returns[torch.arange(returns.shape[0]), first].mean())
     return summary, per_episode, rollout
 
 

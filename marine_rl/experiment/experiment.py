@@ -14,11 +14,9 @@ Outputs: ``config.yaml``, ``tb/`` (and ``csv/``) logs, ``checkpoint.pt``, ``eval
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import signal
 import sys
-import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -33,7 +31,7 @@ from marine_rl.algos import Algorithm, make_algo
 from marine_rl.config.run import RESUMABLE_FIELDS, RunConfig, build_run_config
 from marine_rl.config.store import compose_run
 from marine_rl.envs import make_env
-from marine_rl.errors import ConfigError
+from marine_rl.errors import ConfigError, check_output_dir
 from marine_rl.experiment.checkpoint import (
     BEST_NAME,
     CHECKPOINT_NAME,
@@ -78,16 +76,6 @@ class _Stop:
     def __exit__(self, *exc) -> None:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
-
-
-def _check_writable(run_dir: Path) -> None:
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        os.rmdir(tempfile.mkdtemp(prefix=".write_test_", dir=run_dir))
-    except OSError as err:
-        raise ConfigError(
-            f"experiment.output_dir={str(run_dir)!r} is not writable: {err.strerror}"
-        ) from None
 
 
 def check_resumable(old: dict[str, Any], run: RunConfig, path: Path) -> None:
@@ -246,7 +234,7 @@ class Experiment:
         ckpt_path = self.run_dir / CHECKPOINT_NAME
         if ckpt_path.exists():  # refused before anything is written
             check_resumable(load_checkpoint(ckpt_path)["config"], run, ckpt_path)
-        _check_writable(self.run_dir)
+        check_output_dir("experiment.output_dir", self.run_dir)
         with RunLock(self.run_dir):
             resume = load_checkpoint(ckpt_path) if ckpt_path.exists() else None
             config_yaml = yaml.safe_dump(run.to_dict(), sort_keys=False)
