@@ -55,7 +55,7 @@ def make_ours(
     device: torch.device,
     seed: int,
     variant: str,
-    compile_physics: bool = False,
+    compile_kernels: bool = True,
 ):
     """``kind`` (navigation / collision) bare, or with channel ``variant`` appended."""
     cls = ShipNavigationEnv if kind == "navigation" else ShipCollisionEnv
@@ -64,7 +64,7 @@ def make_ours(
         binary_messages=variant in ("bsc", "bare_binary"),
         device=device,
         seed=seed,
-        compile_physics=compile_physics,
+        compile_kernels=compile_kernels,
     )
     if variant in ("bare", "bare_binary"):
         return env

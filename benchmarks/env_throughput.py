@@ -148,9 +148,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-profile", action="store_true", help="skip the one-step profile")
     add_int_list(
         p,
-        "--compile-sizes",
+        "--eager-sizes",
         [],
-        "also time our envs with compile_physics=True at these sizes (~1 min to compile each)",
+        "also time our envs with compile_kernels=False (the eager fallback) at these sizes",
     )
     p.add_argument("--no-peers", action="store_true", help="skip VMAS and MPE2")
     return p
@@ -260,15 +260,15 @@ class Run:
         )
 
     def time_ours_bare(self) -> None:
-        """Both scenarios bare at every size (and compiled at ``--compile-sizes``)."""
+        """Both scenarios bare at every size (and eager at ``--eager-sizes``)."""
         a = self.args
         for kind in KINDS:
             for b in a.sizes:
-                interfaces = {False: "bare (no channel)"}
-                if b in a.compile_sizes:
-                    interfaces[True] = "bare, compile_physics=True"
+                interfaces = {True: "bare (no channel)"}
+                if b in a.eager_sizes:
+                    interfaces[False] = "bare, compile_kernels=False"
                 for compiled, interface in interfaces.items():
-                    env = make_ours(kind, b, self.device, a.seed, "bare", compile_physics=compiled)
+                    env = make_ours(kind, b, self.device, a.seed, "bare", compile_kernels=compiled)
                     step = torchrl_stepper(env, a.seed)
                     self.measure(ENV_NAMES[kind], interface, step, b, EPISODE_STEPS[kind])
                     del step, env

@@ -8,14 +8,22 @@ episodes used by then (beside the paper's budget), frames/s and gradient updates
 and the final 1000-episode evaluation. Rows of scenarios not in ``--cases`` are kept from the
 existing results file.
 
-    python benchmarks/train_speed.py                      # both scenarios, seed 0, 1 thread
+    python benchmarks/train_speed.py                      # both scenarios, seed 0
     python benchmarks/train_speed.py --cases collision --device cuda
+    python benchmarks/train_speed.py --baseline ../baseline  # also an older checkout, same run
+
+``--baseline DIR`` trains every case a second time with the code of another checkout (a git
+worktree of an earlier commit), in a subprocess whose ``PYTHONPATH`` starts with ``DIR``, right
+after the current code's run of the same case: both on their own defaults (threads included).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -96,10 +104,40 @@ def run_case(
     return result
 
 
+def run_baseline(checkout: Path, scenario: str, args) -> dict:
+    """:func:`run_case` with the code of ``checkout``, in a subprocess."""
+    env = {**os.environ, "PYTHONPATH": f"{checkout}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    cmd = [sys.executable, __file__, "--worker", scenario, "--seed", str(args.seed)]
+    cmd += ["--device", args.device, "--eval-interval", str(args.eval_interval)]
+    cmd += [] if args.frames is None else ["--frames", str(args.frames)]
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _worker(argv: list[str]) -> int:
+    """``--worker SCENARIO ...``: one case with whatever ``marine_rl`` imports, JSON on stdout."""
+    import marine_rl
+
+    parser = benchmark_parser("train_speed.py --worker", "one case")
+    parser.add_argument("--worker", required=True)
+    add_run_args(parser)
+    parser.add_argument("--eval-interval", type=int, default=25_600)
+    parser.add_argument("--frames", type=int, default=None)
+    args, _ = parse_checked(parser, argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        row = run_case(
+            args.worker, args.seed, args.device, args.eval_interval, Path(tmp), args.frames
+        )
+    row["code"] = str(Path(marine_rl.__file__).resolve().parent.parent)
+    print(json.dumps(row), flush=True)
+    return 0
+
+
 def _markdown(rows: list[dict]) -> str:
     """One line per scenario and threshold: time, frames and episodes to it, rates, final eval."""
     columns = (
         "scenario",
+        "code",
         "device",
         "threshold",
         "wall [min]",
@@ -121,6 +159,7 @@ def _markdown(rows: list[dict]) -> str:
             cells.append(
                 (
                     r["scenario"],
+                    r.get("label", "current"),
                     r["device"],
                     f"{float(level):.0%}",
                     wall,
@@ -154,6 +193,9 @@ def main(argv: list[str] | None = None) -> int:
     add_run_args(parser)
     parser.add_argument("--eval-interval", type=int, default=25_600)
     parser.add_argument("--frames", type=int, default=None, help="default: the scenario's")
+    parser.add_argument(
+        "--baseline", type=Path, default=None, help="also time the code of this checkout"
+    )
     args, _ = parse_checked(parser, argv)  # all checked before anything trains
     rows = []
     for scenario in args.cases:
@@ -164,6 +206,12 @@ def main(argv: list[str] | None = None) -> int:
                 )
             )
         print(json.dumps(rows[-1]["thresholds"]), flush=True)
+        if args.baseline is not None:
+            rows.append(run_baseline(args.baseline.resolve(), scenario, args))
+            rows[-1]["label"] = f"baseline ({args.baseline.name})"
+            ratio = rows[-2]["updates_per_s"] / rows[-1]["updates_per_s"]
+            rows[-2]["updates_per_s_vs_baseline"] = ratio
+            print(json.dumps(rows[-1]["thresholds"]), f"updates/s ratio {ratio:.2f}", flush=True)
     meta = {
         "machine": platform.platform(),
         "processor": platform.processor(),
@@ -183,4 +231,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(_worker(sys.argv[1:]) if "--worker" in sys.argv else main())

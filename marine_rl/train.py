@@ -22,7 +22,7 @@ import yaml
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from marine_rl.config.run import build_run_config
+from marine_rl.config.run import build_run_config, default_threads
 from marine_rl.config.store import (
     check_writable_target,
     compose,
@@ -91,6 +91,11 @@ def _task(cfg: DictConfig) -> float | None:
     from marine_rl.experiment import Experiment, RunInterrupted  # torch: once the config is good
 
     raw = OmegaConf.to_container(cfg, resolve=True)
+    hydra = HydraConfig.get()
+    experiment = raw.get("experiment") or {}
+    if hydra.mode.name == "MULTIRUN" and experiment.get("threads") is None:
+        jobs = OmegaConf.select(hydra, "launcher.n_jobs", default=1) or 1  # joblib: parallel jobs
+        raw["experiment"] = {**experiment, "threads": default_threads(jobs if jobs > 0 else 64)}
     try:
         run = build_run_config(raw)
         out = run.experiment.output_dir or HydraConfig.get().runtime.output_dir

@@ -12,3 +12,13 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(n)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def eager_kernels():
+    """Envs run their step kernels eagerly: a compile costs ~30 s per batch shape, and the tests
+    build envs of many shapes. ``tests/dynamics/test_compiled.py`` checks the compiled path."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("MARINE_RL_COMPILE", "0")
+    yield
+    mp.undo()

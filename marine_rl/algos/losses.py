@@ -13,10 +13,16 @@ With independent critics (``make_critic(..., centralised=False)``) the same loss
 Parameters are functional (``convert_to_functional``) with target copies named
 ``target_actor_<g>_params`` / ``target_critic_<g>_params``, so ``torchrl.objectives.SoftUpdate``
 updates them.
+
+The forward reads each tensor of the batch once and runs the networks' linear layers on plain
+tensors with those parameters (no per-call module swaps or TensorDict copies); the actors'
+output heads are the modules themselves. Centralised critics share one input per state, built
+once for every group.
 """
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from collections.abc import Mapping
 
@@ -26,10 +32,50 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import LossModule
 
+from marine_rl.algos.networks import JointCritic
+
+Layers = list[tuple[torch.Tensor, torch.Tensor]]
+AUTOCAST = {"none": None, "bf16": torch.bfloat16}  # MADDPGConfig.autocast → compute dtype
+
+
+def linear_layers(params: TensorDictBase) -> Layers:
+    """(weight, bias) of each linear layer of an MLP's parameters, in order.
+
+    Weights are ``[out, in]``, or ``[n_agents, out, in]`` for a per-agent (unshared) network.
+    """
+    items = list(params.items(True, True))
+    names = [k[-1] if isinstance(k, tuple) else k for k, _ in items]
+    if names != ["weight", "bias"] * (len(items) // 2):
+        raise ValueError(f"expected the (weight, bias) pairs of linear layers, got {names}")
+    tensors = [v for _, v in items]
+    return list(zip(tensors[0::2], tensors[1::2], strict=True))
+
+
+def mlp_forward(x: torch.Tensor, layers: Layers) -> torch.Tensor:
+    """ReLU MLP on ``x``: ``[..., in]`` with shared weights, ``[n_agents, B, in]`` unshared.
+
+    Shared weights run on ``x`` flattened to rows (what ``nn.Linear`` does, so the same numbers),
+    so each ReLU acts in place on its layer's own output (no autograd view bookkeeping).
+    """
+    shared = layers[0][0].dim() == 2
+    lead = x.shape[:-1]
+    if shared:
+        x = x.reshape(-1, x.shape[-1])
+    last = len(layers) - 1
+    for i, (w, b) in enumerate(layers):
+        x = torch.addmm(b, x, w.t()) if shared else torch.baddbmm(b.unsqueeze(-2), x, w.mT)
+        if i < last:
+            x = torch.relu_(x)  # in place: the linear layers keep their inputs, not outputs
+    return x.view(*lead, -1) if shared else x
+
 
 class MADDPGLoss(LossModule):
     """Deterministic policy-gradient losses for every group; outputs ``loss_actor_<g>``,
-    ``loss_value_<g>`` and diagnostics ``q_<g>``, ``target_<g>``."""
+    ``loss_value_<g>`` and diagnostics ``q_<g>``, ``target_<g>``.
+
+    ``autocast``: ``None`` (float32) or a dtype (``torch.bfloat16``) the networks' matrix products
+    run in; the losses stay float32.
+    """
 
     def __init__(
         self,
@@ -38,17 +84,29 @@ class MADDPGLoss(LossModule):
         gamma: float = 0.95,
         action_penalty: float = 0.0,
         logit_penalty: float = 0.0,
+        autocast: torch.dtype | None = None,
     ):
         super().__init__()
         self.groups = list(actors)
         self.gamma = float(gamma)
         self.action_penalty = float(action_penalty)
         self.logit_penalty = float(logit_penalty)
+        self.autocast = autocast
         with warnings.catch_warnings():  # per-group names cannot be class annotations
             warnings.filterwarnings("ignore", message="The name .* wasn't part of the annotations")
             for g in self.groups:
                 self.convert_to_functional(actors[g], f"actor_{g}", create_target_params=True)
                 self.convert_to_functional(critics[g], f"critic_{g}", create_target_params=True)
+        # what the plain-tensor forward needs of the modules: input keys, heads, critic kinds
+        self._actor_keys = {g: list(actors[g].in_keys) for g in self.groups}
+        self._heads = {g: actors[g].module[-1].module for g in self.groups}
+        self._critic_keys = {g: list(critics[g].in_keys) for g in self.groups}
+        # JointCritic: agents its one team value is expanded over; None: a per-agent critic
+        self._joint = {
+            g: critics[g].module.n_agents if isinstance(critics[g].module, JointCritic) else None
+            for g in self.groups
+        }
+        self._layers: dict[str, Layers] | None = None
 
     def _module(self, kind: str, group: str) -> TensorDictModuleBase:
         return getattr(self, f"{kind}_{group}")
@@ -56,41 +114,97 @@ class MADDPGLoss(LossModule):
     def _params(self, kind: str, group: str, target: bool = False) -> TensorDict:
         return getattr(self, f"{'target_' if target else ''}{kind}_{group}_params")
 
-    def _act(self, td: TensorDictBase, group: str, target: bool) -> TensorDictBase:
-        with self._params("actor", group, target).to_module(self._module("actor", group)):
-            return self._module("actor", group)(td)
+    def _apply(self, fn):
+        self._layers = None  # a cast may replace the tensors: gather them again
+        return super()._apply(fn)
 
-    def _q(self, td: TensorDictBase, group: str, params: TensorDict) -> torch.Tensor:
-        with params.to_module(self._module("critic", group)):
-            return self._module("critic", group)(td).get((group, "state_action_value"))
+    def layers(self) -> dict[str, Layers]:
+        """Per network (``actor_<g>``, ``target_critic_<g>``, ``critic_<g>_detached``, …) its
+        linear layers: the loss's own parameter tensors, gathered once."""
+        if self._layers is None:
+            layers = {}
+            for g in self.groups:
+                for kind in ("actor", "critic"):
+                    for target in (False, True):
+                        name = f"{'target_' if target else ''}{kind}_{g}"
+                        layers[name] = linear_layers(self._params(kind, g, target))
+                critic = layers[f"critic_{g}"]
+                layers[f"critic_{g}_detached"] = [(w.detach(), b.detach()) for w, b in critic]
+            self._layers = layers
+        return self._layers
+
+    def _act(self, g: str, values: Mapping, layers: Layers) -> tuple[torch.Tensor, torch.Tensor]:
+        """(pre-squash outputs, action) of group ``g``'s actor ``[B, n_g, ·]``."""
+        x = torch.cat([values[k] for k in self._actor_keys[g]], dim=-1)
+        unshared = layers[0][0].dim() == 3
+        logits = mlp_forward(x.transpose(0, -2) if unshared else x, layers)
+        logits = (logits.transpose(0, -2) if unshared else logits).float()
+        return logits, self._heads[g](logits)
+
+    def _critic_input(self, g: str, values: Mapping) -> torch.Tensor:
+        if self._joint[g]:  # JointCritic: every group's inputs, flattened over agents
+            return torch.cat([values[k].flatten(-2) for k in self._critic_keys[g]], dim=-1)
+        return torch.cat([values[k] for k in self._critic_keys[g]], dim=-1)
+
+    def _critic_inputs(self, values: Mapping) -> dict[str, torch.Tensor]:
+        """Per group its critic's input; the centralised critics' common one is built once."""
+        inputs: dict[str, torch.Tensor] = {}
+        joint = None
+        for g in self.groups:
+            if self._joint[g] and joint is None:
+                joint = self._critic_input(g, values)
+            inputs[g] = joint if self._joint[g] else self._critic_input(g, values)
+        return inputs
+
+    def _q(self, g: str, x: torch.Tensor, layers: Layers) -> torch.Tensor:
+        """Q_g ``[B, n_g, 1]`` from the critic input ``x``."""
+        q = mlp_forward(x, layers).float()
+        if self._joint[g]:  # one team value, expanded over the group's agents
+            q = q.unsqueeze(-2)
+            return q.expand(*q.shape[:-2], self._joint[g], 1)
+        return q
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        layers = self.layers()
+        keys = {k for g in self.groups for k in self._actor_keys[g] + self._critic_keys[g]}
+        now = {k: tensordict.get(k) for k in keys}
+        nxt = {k: tensordict.get(("next", *k)) for k in keys if k[-1] != "action"}
+        cast = (
+            torch.autocast(now[(self.groups[0], "action")].device.type, dtype=self.autocast)
+            if self.autocast is not None
+            else contextlib.nullcontext()
+        )
         out: dict[str, torch.Tensor] = {}
-        with torch.no_grad():
-            nxt = tensordict.get("next").copy()
-            for h in self.groups:
-                nxt = self._act(nxt, h, target=True)
-            not_term = 1.0 - nxt.get("terminated").to(torch.get_default_dtype())
-        for g in self.groups:
-            reward = tensordict.get(("next", g, "reward"))
+        with cast:
             with torch.no_grad():
-                q_next = self._q(nxt, g, self._params("critic", g, target=True))
-                y = reward + self.gamma * not_term.unsqueeze(-1) * q_next
-            q = self._q(tensordict.copy(), g, self._params("critic", g))
-            out[f"loss_value_{g}"] = (q - y).pow(2).mean()
-            out[f"q_{g}"] = q.detach().mean()
-            out[f"target_{g}"] = y.mean()
+                for h in self.groups:
+                    nxt[(h, "action")] = self._act(h, nxt, layers[f"target_actor_{h}"])[1]
+                not_term = 1.0 - tensordict.get(("next", "terminated")).to(
+                    torch.get_default_dtype()
+                )
+                x_next = self._critic_inputs(nxt)
+            x_now = self._critic_inputs(now)
+            for g in self.groups:
+                reward = tensordict.get(("next", g, "reward"))
+                with torch.no_grad():
+                    q_next = self._q(g, x_next[g], layers[f"target_critic_{g}"])
+                    y = reward + self.gamma * not_term.unsqueeze(-1) * q_next
+                q = self._q(g, x_now[g], layers[f"critic_{g}"])
+                out[f"loss_value_{g}"] = (q - y).pow(2).mean()
+                out[f"q_{g}"] = q.detach().mean()
+                out[f"target_{g}"] = y.mean()
 
-            # TorchRL runs a loss's forward under ExplorationType.DETERMINISTIC; the actor update
-            # needs the stochastic (Gumbel-softmax) path, or a binary message head's argmax cuts
-            # the gradient to its bits
-            with set_exploration_type(ExplorationType.RANDOM):
-                acted = self._act(tensordict.copy(), g, target=False)
-            q_pi = self._q(acted, g, self._params("critic", g).detach())
-            loss = -q_pi.mean()
-            if self.action_penalty:
-                loss = loss + self.action_penalty * acted.get((g, "action")).pow(2).mean()
-            if self.logit_penalty:  # pre-squash, as Lowe et al.: keeps tanh out of saturation
-                loss = loss + self.logit_penalty * acted.get((g, "action_logits")).pow(2).mean()
-            out[f"loss_actor_{g}"] = loss
+                # TorchRL runs a loss's forward under ExplorationType.DETERMINISTIC; the actor
+                # update needs the stochastic (Gumbel-softmax) path, or a binary message head's
+                # argmax cuts the gradient to its bits
+                with set_exploration_type(ExplorationType.RANDOM):
+                    logits, action = self._act(g, now, layers[f"actor_{g}"])
+                x_pi = self._critic_input(g, {**now, (g, "action"): action})
+                q_pi = self._q(g, x_pi, layers[f"critic_{g}_detached"])
+                loss = -q_pi.mean()
+                if self.action_penalty:
+                    loss = loss + self.action_penalty * action.pow(2).mean()
+                if self.logit_penalty:  # pre-squash, as Lowe et al.: keeps tanh out of saturation
+                    loss = loss + self.logit_penalty * logits.pow(2).mean()
+                out[f"loss_actor_{g}"] = loss
         return TensorDict(out, batch_size=[])

@@ -4,21 +4,71 @@ Per group a deterministic actor (:func:`~marine_rl.algos.networks.make_actor`), 
 centralised (MADDPG: every group's observations and actions) or independent (IDDPG), Ornstein–
 Uhlenbeck exploration per group, :class:`~marine_rl.algos.losses.MADDPGLoss`, soft target updates
 (``SoftUpdate``) and a uniform replay buffer (``TensorDictReplayBuffer`` over
-``LazyTensorStorage``).
+``LazyTensorStorage``). The optimisers are fused Adam; gradient clipping, target updates and
+exploration annealing run without per-tensor or per-frame Python loops.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, RandomSampler, TensorDictReplayBuffer
 from torchrl.modules import OrnsteinUhlenbeckProcessModule
 from torchrl.objectives import SoftUpdate
 
-from marine_rl.algos.losses import MADDPGLoss
+from marine_rl.algos.losses import AUTOCAST, MADDPGLoss
 from marine_rl.algos.networks import group_dims, make_actor, make_critic
 from marine_rl.config.algo import MADDPGConfig
+
+ANNEAL_CHUNK = 1 << 16  # frames per vectorised annealing pass
+
+
+class AnnealedOU(OrnsteinUhlenbeckProcessModule):
+    """TorchRL's OU exploration whose ``step(frames)`` runs the per-frame annealing
+    ``eps ← max(eps_end, eps − (eps_init − eps_end) / annealing_num_steps)`` as one float32
+    running sum: the same eps, bit for bit, without a Python loop over frames."""
+
+    def step(self, frames: int = 1) -> None:
+        if self.annealing_num_steps <= 0 or frames < 1:
+            return super().step(frames)  # TorchRL's error, or nothing to do
+        delta = (self.eps_init - self.eps_end) / self.annealing_num_steps
+        # TorchRL checks eps_init >= eps_end (delta >= 0): after one clamped step the clamp binds
+        # for good once the unclamped float32 recurrence drops below eps_end, so run that
+        # recurrence in order and clamp once
+        eps, end, d = (
+            _scalar(t) for t in (torch.maximum(self.eps_end, self.eps - delta), self.eps_end, delta)
+        )
+        minus = np.full(ANNEAL_CHUNK, -d, dtype=d.dtype)
+        left = frames - 1
+        while left > 0 and d > 0 and eps >= end:
+            n = min(left, ANNEAL_CHUNK)
+            eps = np.add.accumulate(np.concatenate((eps[None], minus[:n])))[-1]  # in order
+            left -= n
+        self.eps.data.fill_(float(np.maximum(eps, end)))
+
+
+def _scalar(t: torch.Tensor) -> np.ndarray:
+    """A one-element tensor as a 0-d numpy array of its dtype."""
+    return t.detach().cpu().numpy().reshape(())
+
+
+class ForeachSoftUpdate(SoftUpdate):
+    """TorchRL's ``SoftUpdate`` as one ``torch._foreach_lerp_`` over the same tensors (the
+    same ``lerp_`` with weight ``1 − eps`` on each target)."""
+
+    def step(self) -> None:
+        if not hasattr(self, "_pairs"):
+            sources = self._sources.flatten_keys()
+            targets = self._targets.flatten_keys()
+            keys = list(sources.keys())
+            self._pairs = (
+                [targets.get(f"target_{k}") for k in keys],
+                [sources.get(k).data for k in keys],
+            )
+        with torch.no_grad():
+            torch._foreach_lerp_(*self._pairs, 1 - self.eps)
 
 
 class MADDPG:
@@ -64,7 +114,7 @@ class MADDPG:
         self.policy = TensorDictSequential(*actors.values())
         anneal = cfg.noise_anneal_frames or max(1, int(0.6 * total_frames))
         self.noise = [
-            OrnsteinUhlenbeckProcessModule(
+            AnnealedOU(
                 env.full_action_spec_unbatched[g, "action"].to(device),
                 eps_init=cfg.noise_init,
                 eps_end=cfg.noise_end,
@@ -98,8 +148,9 @@ class MADDPG:
             gamma=cfg.gamma,
             action_penalty=cfg.action_penalty,
             logit_penalty=cfg.logit_penalty,
+            autocast=AUTOCAST[cfg.autocast],
         )
-        self.target_updater = SoftUpdate(self.loss, tau=cfg.tau)
+        self.target_updater = ForeachSoftUpdate(self.loss, tau=cfg.tau)
         self.actor_params = [
             p
             for g in self.groups
@@ -110,8 +161,8 @@ class MADDPG:
             for g in self.groups
             for p in getattr(self.loss, f"critic_{g}_params").values(True, True)
         ]
-        self.optim_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr_actor)
-        self.optim_critic = torch.optim.Adam(self.critic_params, lr=cfg.lr_critic)
+        self.optim_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr_actor, fused=True)
+        self.optim_critic = torch.optim.Adam(self.critic_params, lr=cfg.lr_critic, fused=True)
         # never more rows than the run collects (whole batches): the storage is allocated at once
         per_batch = env.batch_size.numel() * env.base_env.max_steps
         rows = min(cfg.buffer_size, -(-max(total_frames, 1) // per_batch) * per_batch)
@@ -130,6 +181,16 @@ class MADDPG:
             keys += obs + [(g, "action"), ("next", g, "reward")] + [("next", *k) for k in obs]
         return [*keys, ("next", "terminated")]
 
+    def sample(self) -> TensorDictBase:
+        """A batch as ``buffer.sample()`` draws it (its sampler, the same random rows), each
+        stored transition tensor gathered with one ``index_select`` (no per-call indexing of the
+        storage's TensorDict)."""
+        index, _ = self.buffer.sampler.sample(self.buffer.storage, self.cfg.batch_size)
+        rows = self.buffer.storage._storage  # every slot; the sampler draws filled ones
+        return TensorDict(
+            {k: rows.get(k).index_select(0, index) for k in self.keys}, batch_size=index.shape
+        )
+
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """Store ``batch`` and run ``updates_per_batch`` gradient steps; return mean losses."""
         self.buffer.extend(batch.select(*self.keys).reshape(-1))
@@ -140,14 +201,14 @@ class MADDPG:
             return {}
         sums: dict[str, float] = {}
         for _ in range(self.cfg.updates_per_batch):
-            out = self.loss(self.buffer.sample())
+            out = self.loss(self.sample())
             value = sum(out[f"loss_value_{g}"] for g in self.groups)
             actor = sum(out[f"loss_actor_{g}"] for g in self.groups)
             self.optim_critic.zero_grad(set_to_none=True)
             self.optim_actor.zero_grad(set_to_none=True)
             (value + actor).backward()
-            torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.grad_clip)
-            torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.grad_clip)
+            torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.grad_clip, foreach=True)
+            torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.grad_clip, foreach=True)
             self.optim_critic.step()
             self.optim_actor.step()
             self.target_updater.step()
@@ -167,8 +228,10 @@ class MADDPG:
 
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])
-        self.optim_actor.load_state_dict(state["optim_actor"])
-        self.optim_critic.load_state_dict(state["optim_critic"])
+        for optim, key in ((self.optim_actor, "optim_actor"), (self.optim_critic, "optim_critic")):
+            optim.load_state_dict(state[key])
+            for group in optim.param_groups:  # a checkpoint's groups bring their own flags
+                group.update(foreach=None, fused=True)
         for n, s in zip(self.noise, state["noise"], strict=True):
             n.load_state_dict(s)
         self.frames = state["frames"]

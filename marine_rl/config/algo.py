@@ -49,6 +49,9 @@ class MADDPGConfig(AlgoConfig):
     bit_exploration: str = param("ou", choices=("ou", "gumbel"))
     bit_gradient: str = param("straight_through", choices=("straight_through", "relaxed"))
     gumbel_tau: float = param(1.0, 0.0, low_open=True)
+    # the networks' matrix products in float32 ("none") or bfloat16 ("bf16", AMX on recent x86
+    # CPUs): faster updates, losses within ~0.5% of float32; off by default (docs/training.md)
+    autocast: str = param("none", choices=("none", "bf16"))
 
     def check(self, prefix: str = "algo.") -> None:
         """Hidden widths: a non-empty list."""

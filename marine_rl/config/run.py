@@ -9,6 +9,7 @@ that ``--cfg job`` prints, holds the values the run uses.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
 from typing import Any
@@ -37,6 +38,25 @@ RESUMABLE_FIELDS = (
     "save_buffer",
     "keep_checkpoints",
 )
+#: Fields of configs saved by earlier versions (checkpoints, run dirs) that are gone: speed
+#: switches that never changed results. :func:`upgrade_saved` drops them.
+RETIRED_FIELDS = {"scenario": ("compile_physics",)}
+
+
+def default_threads(parallel_jobs: int = 1) -> int:
+    """Torch threads for a run beside ``parallel_jobs - 1`` others: the usable cores shared out,
+    at most 2 (beyond that these small networks gain nothing)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(2, (cores or 1) // max(1, parallel_jobs)))
+
+
+def upgrade_saved(raw: Mapping[str, Any]) -> dict[str, Any]:
+    """A saved config (a plain dict) without the :data:`RETIRED_FIELDS` of earlier versions."""
+    out = dict(raw)
+    for group, names in RETIRED_FIELDS.items():
+        if isinstance(out.get(group), Mapping):
+            out[group] = {k: v for k, v in out[group].items() if k not in names}
+    return out
 
 
 @dataclass
@@ -50,7 +70,9 @@ class ExperimentConfig:
     final_eval_episodes: int = param(1000, 0)  # episodes of the final evaluation (eval.json)
     eval_seed: int = param(10_000, 0)  # held-out seeds: eval_seed + seed
     checkpoint_interval: int = param(50_000, 1)  # frames between checkpoints
-    threads: int = param(1, 1)  # torch CPU threads (1 is fastest for these small networks)
+    # torch CPU threads; None: the cores this process may use, at most 2 (a sweep's parallel
+    # jobs share them); measurements: docs/training.md, "Update speed"
+    threads: int | None = param(None, 1)
     progress: bool = True  # progress bar on the terminal
     # also keep the policy of the best training-time evaluation (best.pt) and score it on the
     # final evaluation's episodes (eval_best.json)

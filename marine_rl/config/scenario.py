@@ -28,7 +28,9 @@ class ShipScenarioConfig(ScenarioConfig):
     max_steps: int  # control steps per episode
     ship: str = "usv7"  # profile name in conf/ship/ or a path to a YAML file
     physics_dt: float = param(1.5, 0.0, low_open=True)  # s: RK4 substep limit
-    compile_physics: bool = False  # torch.compile the MMG control step (compiles once, at start)
+    # torch.compile the step's kernels (marine_rl.accel): the first compile of a batch shape
+    # takes ~30 s, later processes read it from the disk cache; evaluation envs run eagerly
+    compile_kernels: bool = True
     goal_radius: float = param(10.0, 0.0, low_open=True)  # m
     r_goal: float = 10.0  # reward on arrival
     lambda_goal: float = param(-0.01, None, 0.0)  # reward per metre of distance to the goal

@@ -66,11 +66,9 @@ class ShipEnvBase(EnvBase):
         self.num_envs = int(num_envs)
         self.n_ships = int(cfg.n_ships)
         self.params = ShipParams.load(cfg.ship)
-        self.model = MMG(self.params, dt=cfg.physics_dt)
+        self.compile_kernels = bool(cfg.compile_kernels)
+        self.model = MMG(self.params, dt=cfg.physics_dt, compile=self.compile_kernels)
         self.control_dt = float(cfg.control_dt)
-        self._physics = self.model.step
-        if cfg.compile_physics:  # one fused kernel per control step; same trajectories (a test)
-            self._physics = torch.compile(self.model.step, dynamic=True, fullgraph=True)
         self.max_steps = int(cfg.max_steps)
         self.dtype = dtype
         self.cruise_speed = self.params.cruise_speed
@@ -78,7 +76,8 @@ class ShipEnvBase(EnvBase):
         self.rng = torch.Generator(device=self.device)
         self.rng.manual_seed(0 if seed is None else int(seed))
         B, n = self.num_envs, self.n_ships
-        self.ship_state = initial_state((B, n), dtype=dtype, device=self.device)
+        # field-leading [8, B, n] (MMG.advance's layout); ship_state is its [B, n, 8] view
+        self.ship_fields = torch.zeros(8, B, n, dtype=dtype, device=self.device)
         self.rev_limit = torch.ones(B, n, dtype=dtype, device=self.device)  # fraction of n_max
         self.step_count = torch.zeros(B, dtype=torch.long, device=self.device)
 
@@ -102,6 +101,12 @@ class ShipEnvBase(EnvBase):
             seed=seed,
             **cfg.env_kwargs(),
         )
+
+    @property
+    def ship_state(self) -> torch.Tensor:
+        """The ships' MMG state ``[B, n, 8]`` (``STATE_FIELDS`` last; a view of
+        ``ship_fields [8, B, n]``)."""
+        return self.ship_fields.movedim(0, -1)
 
     def extra_transforms(self) -> list:
         """Transforms the scenario needs between the channel and the counters (none)."""
@@ -171,14 +176,6 @@ class ShipEnvBase(EnvBase):
     def _dd(self) -> dict[str, Any]:
         return {"device": self.device, "dtype": self.dtype}
 
-    @staticmethod
-    def _checked(td: TensorDictBase, key: tuple[str, str]) -> torch.Tensor:
-        """The action under ``key``; a NaN or inf raises instead of poisoning the ship state."""
-        action = td.get(key)
-        if not torch.isfinite(action).all():
-            raise ValueError(f"non-finite value in action {key!r}: actions must be finite numbers")
-        return action
-
     def _commands(self, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Map ``[..., 2]`` actions in [-1, 1] to (δ_cmd [rad], n_cmd [rev/s]).
 
@@ -212,19 +209,17 @@ class ShipEnvBase(EnvBase):
             dtype=self.dtype,
             device=self.device,
         )
-        self.ship_state = torch.where(mask.view(-1, 1, 1), fresh, self.ship_state)
+        self.ship_fields = torch.where(mask.view(-1, 1), fresh.movedim(-1, 0), self.ship_fields)
 
     def _speed_features(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(u / U0, v / U0, drift angle β [rad]) of every ship."""
-        s = self.ship_state
-        beta = torch.atan2(-s[..., V], s[..., U])
-        return s[..., U] / self.cruise_speed, s[..., V] / self.cruise_speed, beta
+        s = self.ship_fields
+        beta = torch.atan2(-s[V], s[U])
+        return s[U] / self.cruise_speed, s[V] / self.cruise_speed, beta
 
     def _velocity(self) -> torch.Tensor:
         """Velocity over the ground [m/s], earth frame (north, east): ``[B, n, 2]``."""
-        s = self.ship_state
-        c, sn = torch.cos(s[..., PSI]), torch.sin(s[..., PSI])
-        return torch.stack((s[..., U] * c - s[..., V] * sn, s[..., U] * sn + s[..., V] * c), -1)
+        return velocity(self.ship_fields)
 
     def _set_seed(self, seed: int | None) -> None:
         self.rng.manual_seed(0 if seed is None else int(seed))
@@ -241,23 +236,65 @@ class ShipEnvBase(EnvBase):
             data[name] = TensorDict(data[name], batch_size=(B, n), device=self.device)
         return TensorDict(data, batch_size=self.batch_size, device=self.device)
 
+    # ---- episode state of the compiled scenarios ------------------------------------------------
+    #: names of the env attributes the scenario's pure step functions read and return
+    episode_fields: tuple[str, ...] = ()
+
+    def _episode(self) -> dict[str, torch.Tensor]:
+        return {name: getattr(self, name) for name in self.episode_fields}
+
+    def _set_episode(self, ep: dict[str, torch.Tensor]) -> None:
+        # plain attributes (no parameters or buffers): skip nn.Module.__setattr__'s bookkeeping
+        self.__dict__.update({name: ep[name] for name in self.episode_fields})
+
     # ---- the template ---------------------------------------------------------------------------
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         if tensordict is not None and "_reset" in tensordict.keys():
             mask = tensordict.get("_reset").reshape(self.num_envs)
         else:
             mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        return self._td(self._restart(mask))
+
+    def _restart(self, mask: torch.Tensor) -> dict:
+        """New episodes in the envs of ``mask [B]``; the observation entries of every env.
+
+        The template samples through the hooks; the built-in scenarios replace it with one
+        compiled function of the same result.
+        """
         self._start_episodes(mask)
         self.message_in = torch.where(mask.view(-1, 1, 1), 0.0, self.message_in)
         self.step_count = torch.where(mask, 0, self.step_count)
         no = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
-        return self._td({**self._observe(), **self._done_td(no, no)})
+        return {**self._observe(), **self._done_td(no, no)}
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        actions = {g: self._checked(tensordict, (g, "action")) for g in self.group_sizes}
+        return self._td(
+            self.step_tensors({g: tensordict.get((g, "action")) for g in self.group_sizes})
+        )
+
+    def step_tensors(self, actions: dict[str, torch.Tensor]) -> dict:
+        """One step from each group's action tensor, returning the step's entries as nested
+        dicts of tensors (what ``_step`` wraps in a TensorDict): the path without TensorDicts
+        that the PettingZoo view takes. No channel transform applies here."""
+        for group, action in actions.items():
+            if not torch.isfinite(action).all():
+                raise ValueError(
+                    f"non-finite value in action {(group, 'action')!r}: "
+                    "actions must be finite numbers"
+                )
         delta_cmd, n_cmd = self._hold_commands(*self._commands(actions["ships"][..., :2]))
         before = self._before_physics()
-        self.ship_state = self._physics(self.ship_state, delta_cmd, n_cmd, self.control_dt)
+        self.ship_fields = self.model.advance(self.ship_fields, delta_cmd, n_cmd, self.control_dt)
+        return self._transition(before, actions)
+
+    def _transition(
+        self, before: dict[str, torch.Tensor], actions: dict[str, torch.Tensor]
+    ) -> dict:
+        """Everything after the physics: messages, episode state, reward, end, observation.
+
+        The template runs the hooks below one by one; the built-in scenarios replace it with one
+        compiled function of the same result.
+        """
         self.step_count = self.step_count + 1
         self._deliver_messages(actions)
         per_ship = self._advance_episode(before)
@@ -267,7 +304,7 @@ class ShipEnvBase(EnvBase):
         team = per_ship.sum(-1, keepdim=True).unsqueeze(-1)  # [B, 1, 1]: the team reward
         for g, n in self.group_sizes.items():
             out[g]["reward"] = team.expand(self.num_envs, n, 1)
-        return self._td({**out, **self._done_td(terminated, truncated)})
+        return {**out, **self._done_td(terminated, truncated)}
 
     # ---- scenario hooks -------------------------------------------------------------------------
     def _start_episodes(self, mask: torch.Tensor) -> None:
@@ -299,6 +336,13 @@ class ShipEnvBase(EnvBase):
     def _observe(self) -> dict:
         """The observation entries of every group and the root ``state``."""
         raise NotImplementedError
+
+
+def velocity(fields: torch.Tensor) -> torch.Tensor:
+    """Velocity over the ground [m/s], earth frame (north, east), of field-leading MMG states
+    ``[8, ...]``: ``[..., 2]``."""
+    c, sn = torch.cos(fields[PSI]), torch.sin(fields[PSI])
+    return torch.stack((fields[U] * c - fields[V] * sn, fields[U] * sn + fields[V] * c), -1)
 
 
 def goal_reward(

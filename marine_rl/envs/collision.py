@@ -27,18 +27,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import NamedTuple
 
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 
+from marine_rl.accel import compiled
 from marine_rl.config.scenario import CollisionConfig
 from marine_rl.config.schema import validate
-from marine_rl.dynamics.mmg import DELTA, PSI, R, X, Y
-from marine_rl.envs.base import ShipEnvBase, angle_feature, goal_reward, group, message_spec
+from marine_rl.dynamics.mmg import DELTA, PSI, R, U, V, X, Y
+from marine_rl.envs.base import (
+    ShipEnvBase,
+    angle_feature,
+    goal_reward,
+    group,
+    message_spec,
+    velocity,
+)
 from marine_rl.envs.episodes import at_end, first_episode_end, path_length, rate, rate_summary
 from marine_rl.maritime import colregs
-from marine_rl.maritime.encounters import sample_fleet
+from marine_rl.maritime.encounters import fleet_from_uniforms, fleet_uniforms
 
 #: Encounter code -> name in the evaluation JSON.
 ENCOUNTER_NAMES = {
@@ -46,6 +55,43 @@ ENCOUNTER_NAMES = {
     int(colregs.Encounter.CROSSING): "crossing",
     int(colregs.Encounter.OVERTAKING): "overtaking",
 }
+
+
+#: The episode state of the scenario (env attributes, [B, ...]), what the pure step functions
+#: read and return.
+EPISODE_FIELDS = (
+    "goal",
+    "reached",
+    "label",
+    "role",
+    "frozen",
+    "stand_on",
+    "min_separation",
+    "collided",
+    "message_in",
+    "step_count",
+    "rev_limit",
+)
+
+
+class Constants(NamedTuple):
+    """The scenario's numbers the step functions use (SI: m, s, rad)."""
+
+    delta_max: float
+    L: float
+    cruise_speed: float
+    n_cruise: float  # rev/s at the cruise speed
+    scale: float  # R2 [m], position scale of the observation
+    goal_radius: float
+    turn_threshold: float  # rad per step
+    r_colregs: float
+    r_goal: float
+    lambda_goal: float
+    r_collision: float
+    collision_distance: float
+    end_on_collision: bool
+    max_steps: int
+    binary_messages: bool
 
 
 def _segment_min_distance(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
@@ -56,11 +102,170 @@ def _segment_min_distance(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
     s = (-(d0 * dd).sum(-1) / (dd * dd).sum(-1).clamp(min=1e-12)).clamp(0.0, 1.0)
     dist = torch.linalg.vector_norm(d0 + s.unsqueeze(-1) * dd, dim=-1)
     n = p0.shape[-2]
-    return dist + torch.diag(torch.full((n,), math.inf, device=p0.device, dtype=p0.dtype))
+    eye = torch.eye(n, device=p0.device, dtype=torch.bool)
+    return torch.where(eye, math.inf, dist)
+
+
+def _position(fields: torch.Tensor) -> torch.Tensor:
+    """Positions ``[B, n, 2]`` [m] of field-leading states ``[8, B, n]``."""
+    return torch.stack((fields[X], fields[Y]), dim=-1)
+
+
+def _labels(fields, label, role, frozen):
+    """Classify every pair, freeze labels at the onset of risk, release them once opening."""
+    pos, vel = _position(fields), velocity(fields)
+    speed = torch.linalg.vector_norm(vel, dim=-1)
+    encounter, new_role = colregs.classify_pairwise(pos, fields[PSI], speed)
+    dcpa, tcpa = colregs.pairwise_cpa(pos, vel)
+    risk = colregs.collision_risk(dcpa, tcpa)
+    out = colregs.freeze_at_onset(label, role, frozen, encounter, new_role, risk, tcpa <= 0.0)
+    return out.encounter, out.role, out.frozen
+
+
+def _give_way_now(ep: dict) -> torch.Tensor:
+    obligated = (ep["role"] == colregs.GIVE_WAY) & (ep["label"] != int(colregs.Encounter.NONE))
+    return (ep["frozen"] & obligated).any(-1)
+
+
+def _goal_geometry(fields, goal):
+    """Relative bearing [rad] and distance [m] of each ship's goal: ``[B, n]`` each."""
+    rel = goal - _position(fields)
+    dist = torch.linalg.vector_norm(rel, dim=-1)
+    bearing = colregs.wrap_to_pi(torch.atan2(rel[..., 1], rel[..., 0]) - fields[PSI])
+    return bearing, dist
+
+
+def _observe(k: Constants, fields, ep) -> dict:
+    """The ships' observation, the info entries and the global state (flat keys)."""
+    B, n = fields.shape[1:]
+    bearing, dist = _goal_geometry(fields, ep["goal"])
+    obs = torch.stack(
+        (
+            fields[DELTA] / k.delta_max,
+            angle_feature(torch.atan2(-fields[V], fields[U])),
+            torch.sin(fields[PSI]),
+            torch.cos(fields[PSI]),
+            fields[X] / k.scale,
+            fields[Y] / k.scale,
+            dist / k.scale,
+            angle_feature(bearing),
+            fields[U] / k.cruise_speed,
+            fields[V] / k.cruise_speed,
+            fields[R] * (k.L / k.cruise_speed),
+        ),
+        dim=-1,
+    )
+    return {
+        "observation": obs,
+        "message_in": ep["message_in"],
+        "position": _position(fields),
+        "heading": fields[PSI],
+        "velocity": velocity(fields),
+        "goal": ep["goal"],
+        "distance": dist,
+        "reached": ep["reached"],
+        "encounter": ep["label"],
+        "role": ep["role"],
+        "give_way": _give_way_now(ep),
+        "stand_on": ep["stand_on"],
+        "rudder": fields[DELTA],
+        "min_separation": ep["min_separation"].unsqueeze(-1).expand(B, n),
+        "collided": ep["collided"].unsqueeze(-1).expand(B, n),
+        "state": obs.reshape(B, -1),
+    }
+
+
+def _transition(k: Constants, before, fields, ep: dict, message, others):
+    """One step after the physics (module docstring): the new episode state and the outputs.
+
+    ``before``/``fields``: the ships' states ``[8, B, n]`` before and after the physics;
+    ``message [B, n, k]``: what each ship sent; ``others [n, n-1]``: whom each ship hears.
+    """
+    B, n = fields.shape[1:]
+    ep = dict(ep)
+    message = message.clamp(-1.0, 1.0)
+    if k.binary_messages:
+        message = (message > 0).to(message.dtype)
+    ep["message_in"] = message[:, others].reshape(B, n, -1)
+    ep["step_count"] = ep["step_count"] + 1
+
+    pair_min = _segment_min_distance(_position(before), _position(fields))
+    hit = (pair_min < k.collision_distance).any(-1)  # [B, n]
+    ep["collided"] = ep["collided"] | hit.any(-1)
+    ep["min_separation"] = torch.minimum(ep["min_separation"], pair_min.amin((-1, -2)))
+    _, dist = _goal_geometry(fields, ep["goal"])
+    reached = ep["reached"] | (dist < k.goal_radius)
+    turned = colregs.wrap_to_pi(fields[PSI] - before[PSI])
+    starboard = torch.where(turned > k.turn_threshold, k.r_colregs, -k.r_colregs)
+    r_colregs = torch.where(_give_way_now(ep), starboard, 0.0)
+    r_goal = goal_reward(ep["reached"], reached, dist, k.r_goal, k.lambda_goal)
+    per_ship = r_goal + r_colregs - k.r_collision * hit.to(fields.dtype)
+    ep["reached"] = reached
+    ep["label"], ep["role"], ep["frozen"] = _labels(fields, ep["label"], ep["role"], ep["frozen"])
+
+    out = _observe(k, fields, ep)
+    terminated = reached.all(-1)
+    if k.end_on_collision:
+        terminated = terminated | ep["collided"]
+    truncated = (ep["step_count"] >= k.max_steps) & ~terminated
+    out["terminated"], out["truncated"] = terminated.unsqueeze(-1), truncated.unsqueeze(-1)
+    out["done"] = out["terminated"] | out["truncated"]
+    out["reward"] = per_ship.sum(-1, keepdim=True).unsqueeze(-1).expand(B, n, 1)
+    return ep, out
+
+
+def _restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict):
+    """New episodes from ``uniforms [fleet_uniforms(n), B]`` in the envs of ``mask [B]``.
+
+    Every env's episode is drawn (cheap in one fused kernel) and merged where ``mask``.
+    """
+    B, n = fields.shape[1:]
+    ep = dict(ep)
+    sample = fleet_from_uniforms(cfg, n, speed, uniforms)
+    m1, m2, m3 = mask.view(B, 1), mask.view(B, 1, 1), mask.view(1, B, 1)
+    zero = torch.zeros_like(sample["heading"])
+    fresh = torch.stack(
+        (
+            sample["position"][..., 0],
+            sample["position"][..., 1],
+            sample["heading"],
+            sample["speed"],
+            zero,
+            zero,
+            zero,
+            (k.n_cruise / k.cruise_speed) * sample["speed"],
+        )
+    )
+    fields = torch.where(m3, fresh, fields)
+    ep["goal"] = torch.where(m2, sample["goal"], ep["goal"])
+    ep["rev_limit"] = torch.where(m1, sample["rev_fraction"], ep["rev_limit"])
+    ep["reached"] = ep["reached"] & ~m1
+    ep["collided"] = ep["collided"] & ~mask
+    ep["message_in"] = torch.where(m2, 0.0, ep["message_in"])
+    ep["step_count"] = torch.where(mask, 0, ep["step_count"])
+    p = _position(fields)
+    gaps = torch.linalg.vector_norm(p.unsqueeze(-3) - p.unsqueeze(-2), dim=-1)
+    eye = torch.eye(n, device=fields.device, dtype=torch.bool)
+    first_gap = torch.where(eye, math.inf, gaps).amin((-1, -2))
+    ep["min_separation"] = torch.where(mask, first_gap, ep["min_separation"])
+    ep["label"], ep["role"], ep["frozen"] = _labels(
+        fields, ep["label"], ep["role"], ep["frozen"] & ~m2
+    )
+    gives_way = (ep["role"] == colregs.GIVE_WAY) & (ep["label"] != int(colregs.Encounter.NONE))
+    head_on = (ep["label"] == int(colregs.Encounter.HEAD_ON)).any(-1)
+    second = torch.arange(n, device=fields.device) == 1
+    stand_on = ~gives_way.any(-1) | (head_on & second)
+    ep["stand_on"] = torch.where(m1, stand_on, ep["stand_on"])
+    out = _observe(k, fields, ep)
+    no = torch.zeros_like(mask).unsqueeze(-1)
+    out["terminated"], out["truncated"], out["done"] = no, no, no
+    return fields, ep, out
 
 
 class ShipCollisionEnv(ShipEnvBase):
     """Batched cooperative collision avoidance of ``n_ships`` ships (module docstring)."""
+
+    episode_fields = EPISODE_FIELDS
 
     def __init__(
         self,
@@ -87,6 +292,23 @@ class ShipCollisionEnv(ShipEnvBase):
         self.collision_distance = (
             self.params.L if cfg.collision_distance is None else cfg.collision_distance
         )
+        self.constants = Constants(
+            delta_max=self.params.delta_max,
+            L=self.params.L,
+            cruise_speed=self.cruise_speed,
+            n_cruise=self.n_cruise,
+            scale=self.encounter_cfg.r2,
+            goal_radius=cfg.goal_radius,
+            turn_threshold=math.radians(cfg.turn_threshold_deg),
+            r_colregs=cfg.r_colregs,
+            r_goal=cfg.r_goal,
+            lambda_goal=cfg.lambda_goal,
+            r_collision=cfg.r_collision,
+            collision_distance=self.collision_distance,
+            end_on_collision=cfg.end_on_collision,
+            max_steps=self.max_steps,
+            binary_messages=self.binary_messages,
+        )
         B, n, k = self.num_envs, self.n_ships, self.message_dim
         long = {"dtype": torch.long, "device": self.device}
         self.goal = self._zeros(B, n, 2)
@@ -101,6 +323,8 @@ class ShipCollisionEnv(ShipEnvBase):
         # others[i] = indices of the ships whose messages ship i hears, in index order
         idx = torch.arange(n, device=self.device)
         self._others = torch.stack([torch.cat((idx[:i], idx[i + 1 :])) for i in range(n)])
+        self._step_fn = compiled(_transition) if self.compile_kernels else _transition
+        self._restart_fn = compiled(_restart) if self.compile_kernels else _restart
         self.group_sizes = {"ships": n}
         self._make_specs()
 
@@ -149,105 +373,46 @@ class ShipCollisionEnv(ShipEnvBase):
         self.reward_spec = self._reward_specs()
         self.done_spec = self._done_specs()
 
-    # ---- COLREGs state ------------------------------------------------------------------------
-    def _update_labels(self, fresh: torch.Tensor | None = None) -> None:
-        """Classify every pair, freeze labels at the onset of risk, release them once opening."""
-        s = self.ship_state
-        pos, vel = s[..., X : Y + 1], self._velocity()
-        speed = torch.linalg.vector_norm(vel, dim=-1)
-        encounter, role = colregs.classify_pairwise(pos, s[..., PSI], speed)
-        dcpa, tcpa = colregs.pairwise_cpa(pos, vel)
-        risk = colregs.collision_risk(dcpa, tcpa)
-        release = tcpa <= 0.0
-        if fresh is not None:  # envs being reset start unfrozen
-            self.frozen = self.frozen & ~fresh.view(-1, 1, 1)
-        out = colregs.freeze_at_onset(
-            self.label, self.role, self.frozen, encounter, role, risk, release
-        )
-        self.label, self.role, self.frozen = out.encounter, out.role, out.frozen
+    # ---- the step, as pure functions over the episode state -------------------------------------
+    def _outputs(self, flat: dict[str, torch.Tensor]) -> dict:
+        """Nest the step functions' flat outputs as the TensorDict entries."""
+        ships = {"observation": flat.pop("observation"), "message_in": flat.pop("message_in")}
+        if "reward" in flat:
+            ships["reward"] = flat.pop("reward")
+        root = {key: flat.pop(key) for key in ("state", "done", "terminated", "truncated")}
+        return {"ships": {**ships, "info": flat}, **root}
 
-    # ---- episodes -----------------------------------------------------------------------------
-    def _start_episodes(self, mask: torch.Tensor) -> None:
-        B, n = self.num_envs, self.n_ships
-        sample = sample_fleet(
-            self.encounter_cfg, n, (B,), generator=self.rng, device=self.device, dtype=self.dtype
-        )
-        m2, m3 = mask.view(B, 1), mask.view(B, 1, 1)
-        self._start_ships(mask, sample.position, sample.heading, sample.speed)
-        self.goal = torch.where(m3, sample.goal, self.goal)
-        self.rev_limit = torch.where(m2, sample.rev_fraction, self.rev_limit)
-        self.reached = self.reached & ~m2
-        self.collided = self.collided & ~mask
-        p = self.ship_state[..., X : Y + 1]
-        self.min_separation = torch.where(
+    def _restart(self, mask: torch.Tensor) -> dict:
+        uniforms = self._rand(fleet_uniforms(self.n_ships), self.num_envs)
+        fields, ep, out = self._restart_fn(
+            self.constants,
+            self.encounter_cfg,
+            self.encounter_cfg.speed,
+            uniforms,
             mask,
-            torch.cdist(p, p).add(torch.eye(n, device=self.device) * 1e9).amin((-1, -2)),
-            self.min_separation,
+            self.ship_fields,
+            self._episode(),
         )
-        self._update_labels(fresh=mask)
-        gives_way = (self.role == colregs.GIVE_WAY) & (self.label != int(colregs.Encounter.NONE))
-        head_on = (self.label == int(colregs.Encounter.HEAD_ON)).any(-1)
-        stand_on = ~gives_way.any(-1) | (head_on & (torch.arange(n, device=self.device) == 1))
-        self.stand_on = torch.where(m2, stand_on, self.stand_on)
+        self.ship_fields = fields
+        self._set_episode(ep)
+        return self._outputs(out)
 
-    def _goal_geometry(self) -> tuple[torch.Tensor, torch.Tensor]:
-        s = self.ship_state
-        rel = self.goal - s[..., X : Y + 1]
-        dist = torch.linalg.vector_norm(rel, dim=-1)
-        bearing = colregs.wrap_to_pi(torch.atan2(rel[..., 1], rel[..., 0]) - s[..., PSI])
-        return bearing, dist
+    def _before_physics(self) -> dict[str, torch.Tensor]:
+        return {"fields": self.ship_fields}
 
-    def _give_way_now(self) -> torch.Tensor:
-        return (
-            self.frozen
-            & (self.role == colregs.GIVE_WAY)
-            & (self.label != int(colregs.Encounter.NONE))
-        ).any(-1)
-
-    def _observe(self) -> dict:
-        B, n = self.num_envs, self.n_ships
-        s = self.ship_state
-        u, v, beta = self._speed_features()
-        bearing, dist = self._goal_geometry()
-        scale = self.encounter_cfg.r2
-        obs = self._pack(
-            {
-                "delta": s[..., DELTA] / self.params.delta_max,
-                "beta": angle_feature(beta),
-                "sin_psi": torch.sin(s[..., PSI]),
-                "cos_psi": torch.cos(s[..., PSI]),
-                "x": s[..., X] / scale,
-                "y": s[..., Y] / scale,
-                "goal_distance": dist / scale,
-                "goal_bearing": angle_feature(bearing),
-                "u": u,
-                "v": v,
-                "r": s[..., R] * self.params.L / self.cruise_speed,
-            }
+    def _transition(
+        self, before: dict[str, torch.Tensor], actions: dict[str, torch.Tensor]
+    ) -> dict:
+        ep, out = self._step_fn(
+            self.constants,
+            before["fields"],
+            self.ship_fields,
+            self._episode(),
+            actions["ships"][..., 2:],
+            self._others,
         )
-        per_env = self.min_separation.view(B, 1).expand(B, n)
-        return {
-            "ships": {
-                "observation": obs,
-                "message_in": self.message_in,
-                "info": {
-                    "position": s[..., X : Y + 1],
-                    "heading": s[..., PSI],
-                    "velocity": self._velocity(),
-                    "goal": self.goal,
-                    "distance": dist,
-                    "reached": self.reached,
-                    "encounter": self.label,
-                    "role": self.role,
-                    "give_way": self._give_way_now(),
-                    "stand_on": self.stand_on,
-                    "rudder": s[..., DELTA],
-                    "min_separation": per_env,
-                    "collided": self.collided.view(B, 1).expand(B, n),
-                },
-            },
-            "state": obs.reshape(B, n * self.ship_obs_dim),
-        }
+        self._set_episode(ep)
+        return self._outputs(out)
 
     def _hold_commands(
         self, delta_cmd: torch.Tensor, n_cmd: torch.Tensor
@@ -258,41 +423,6 @@ class ShipCollisionEnv(ShipEnvBase):
         return torch.where(hold, 0.0, delta_cmd), torch.where(
             hold, self.n_cruise * self.rev_limit, n_cmd
         )
-
-    def _before_physics(self) -> dict[str, torch.Tensor]:
-        s = self.ship_state
-        return {"give_way": self._give_way_now(), "position": s[..., X : Y + 1], "psi": s[..., PSI]}
-
-    def _deliver_messages(self, actions: dict[str, torch.Tensor]) -> None:
-        B, n, k = self.num_envs, self.n_ships, self.message_dim
-        message = actions["ships"][..., 2:].clamp(-1.0, 1.0)
-        if self.binary_messages:
-            message = (message > 0).to(self.dtype)
-        self.message_in = message[:, self._others].reshape(B, n, (n - 1) * k)
-
-    def _advance_episode(self, before: dict[str, torch.Tensor]) -> torch.Tensor:
-        cfg = self.cfg
-        p1, psi1 = self.ship_state[..., X : Y + 1], self.ship_state[..., PSI]
-        pair_min = _segment_min_distance(before["position"], p1)
-        hit = (pair_min < self.collision_distance).any(-1)  # [B, n]
-        self.collided = self.collided | hit.any(-1)
-        self.min_separation = torch.minimum(self.min_separation, pair_min.amin((-1, -2)))
-        _, dist = self._goal_geometry()
-        reached_before = self.reached
-        self.reached = self.reached | (dist < cfg.goal_radius)
-
-        turned = colregs.wrap_to_pi(psi1 - before["psi"])
-        starboard = turned > math.radians(cfg.turn_threshold_deg)
-        r_colregs = torch.where(
-            before["give_way"], torch.where(starboard, cfg.r_colregs, -cfg.r_colregs), 0.0
-        )
-        r_goal = goal_reward(reached_before, self.reached, dist, cfg.r_goal, cfg.lambda_goal)
-        per_ship = r_goal + r_colregs - cfg.r_collision * hit.to(self.dtype)
-        self._update_labels()
-        return per_ship
-
-    def _terminated(self) -> torch.Tensor:
-        return self.reached.all(-1) | (self.collided & self.cfg.end_on_collision)
 
     # ---- metrics ------------------------------------------------------------------------------
     def episode_metrics(self, rollout: TensorDictBase) -> dict[str, torch.Tensor]:

@@ -8,6 +8,7 @@ scenario and which channel it gets by default.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import torch
@@ -47,13 +48,17 @@ def make_env(
     device: str | torch.device = "cpu",
     seed: int | None = 0,
     dtype: torch.dtype = torch.float32,
+    compile_kernels: bool | None = None,
 ) -> TransformedEnv:
     """The scenario's env with its channel, an ``InitTracker`` and per-group ``RewardSum``.
 
     ``channel_cfg=None`` gives the scenario's default channel. A binary channel (BSC) makes the
-    env deliver its messages as bits.
+    env deliver its messages as bits. ``compile_kernels`` overrides the ship scenarios' field of
+    that name (evaluation envs step a few times: ``False`` spares them the compile).
     """
     cfg = scenario_config(scenario_cfg)
+    if compile_kernels is not None and hasattr(cfg, "compile_kernels"):
+        cfg = replace(cfg, compile_kernels=compile_kernels)
     entry = get_scenario(cfg.name)
     transforms = []
     binary = False

@@ -26,26 +26,184 @@ position [m], heading [rad], distance to target [m], reached, wrong landmark rea
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import torch
 import torch.nn.functional as F
 from tensordict import TensorDictBase
 from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 
+from marine_rl.accel import compiled
 from marine_rl.config.scenario import NavigationConfig
 from marine_rl.config.schema import validate
-from marine_rl.dynamics.mmg import DELTA, PSI, R, X, Y
-from marine_rl.envs.base import ShipEnvBase, angle_feature, goal_reward, group, message_spec
+from marine_rl.dynamics.mmg import DELTA, PSI, R, U, V, X, Y
+from marine_rl.envs.base import (
+    ShipEnvBase,
+    angle_feature,
+    goal_reward,
+    group,
+    message_spec,
+    velocity,
+)
 from marine_rl.envs.episodes import at_end, first_episode_end, path_length, rate_summary
 from marine_rl.errors import ConfigError
 from marine_rl.maritime.colregs import wrap_to_pi
 
-_REJECTION_TRIES = 32
-_REJECTION_ROUNDS = 64  # 2048 candidates per env (acceptance rate: docs/scenarios.md, Geometry)
+_REJECTION_TRIES = 128
+_REJECTION_ROUNDS = 16  # 2048 candidates per env (acceptance rate: docs/scenarios.md, Geometry)
+
+
+#: The episode state of the scenario (env attributes, [B, ...]), what the pure step functions
+#: read and return.
+EPISODE_FIELDS = ("landmarks", "target", "reached", "wrong_first", "message_in", "step_count")
+
+
+class Constants(NamedTuple):
+    """The scenario's numbers the step functions use (SI: m, s, rad)."""
+
+    delta_max: float
+    L: float
+    cruise_speed: float
+    n_cruise: float  # rev/s at the cruise speed
+    start_speed: float
+    distance_scale: float  # m
+    goal_radius: float
+    r_goal: float
+    lambda_goal: float
+    max_steps: int
+    binary_messages: bool
+
+
+def _landmark_geometry(fields, landmarks):
+    """Relative bearing [rad] and distance [m] of every landmark from every ship, [B, n, M]."""
+    pos = torch.stack((fields[X], fields[Y]), dim=-1)
+    rel = landmarks.unsqueeze(1) - pos.unsqueeze(-2)  # [B, n, M, 2]
+    dist = torch.linalg.vector_norm(rel, dim=-1)
+    bearing = wrap_to_pi(torch.atan2(rel[..., 1], rel[..., 0]) - fields[PSI].unsqueeze(-1))
+    return bearing, dist
+
+
+def _observe(k: Constants, fields, ep) -> dict:
+    """Speaker and ship observations, the info entries and the global state (flat keys)."""
+    B, n = fields.shape[1:]
+    M = ep["landmarks"].shape[-2]
+    bearing, dist = _landmark_geometry(fields, ep["landmarks"])
+    own = torch.stack(
+        (
+            fields[U] / k.cruise_speed,
+            fields[V] / k.cruise_speed,
+            angle_feature(torch.atan2(-fields[V], fields[U])),
+            fields[DELTA] / k.delta_max,
+            fields[R] * (k.L / k.cruise_speed),
+        ),
+        dim=-1,
+    )
+    parts = [own, angle_feature(bearing), dist / k.distance_scale]
+    if n > 1:
+        parts.append(torch.eye(n, device=fields.device, dtype=fields.dtype).expand(B, n, n))
+    ship_obs = torch.cat(parts, dim=-1)
+    speaker_obs = F.one_hot(ep["target"], M).to(fields.dtype).reshape(B, 1, n * M)
+    target_dist = dist.gather(-1, ep["target"].unsqueeze(-1)).squeeze(-1)
+    return {
+        "speaker_observation": speaker_obs,
+        "observation": ship_obs,
+        "message_in": ep["message_in"],
+        "position": torch.stack((fields[X], fields[Y]), dim=-1),
+        "heading": fields[PSI],
+        "velocity": velocity(fields),
+        "distance": target_dist,
+        "rudder": fields[DELTA],
+        "reached": ep["reached"],
+        "wrong_landmark_first": ep["wrong_first"],
+        "state": torch.cat((speaker_obs.reshape(B, -1), ship_obs.reshape(B, -1)), dim=-1),
+    }
+
+
+def _transition(k: Constants, fields, ep: dict, message):
+    """One step after the physics (module docstring): the new episode state and the outputs.
+
+    ``fields [8, B, n]``: the ships' states after the physics; ``message [B, 1, k]``: what the
+    speaker sent.
+    """
+    B, n = fields.shape[1:]
+    ep = dict(ep)
+    sent = message.clamp(-1.0, 1.0).expand(B, n, -1)
+    ep["message_in"] = (sent > 0).to(sent.dtype) if k.binary_messages else sent
+    ep["step_count"] = ep["step_count"] + 1
+    _, dist = _landmark_geometry(fields, ep["landmarks"])
+    within = dist < k.goal_radius  # [B, n, M]
+    target = ep["target"].unsqueeze(-1)
+    on_target = within.gather(-1, target).squeeze(-1)
+    wrong = within.any(-1) & ~on_target
+    ep["wrong_first"] = ep["wrong_first"] | (wrong & ~ep["reached"])
+    reached = ep["reached"] | on_target
+    target_dist = dist.gather(-1, target).squeeze(-1)
+    per_ship = goal_reward(ep["reached"], reached, target_dist, k.r_goal, k.lambda_goal)
+    ep["reached"] = reached
+    out = _observe(k, fields, ep)
+    terminated = reached.all(-1)
+    truncated = (ep["step_count"] >= k.max_steps) & ~terminated
+    out["terminated"], out["truncated"] = terminated.unsqueeze(-1), truncated.unsqueeze(-1)
+    out["done"] = out["terminated"] | out["truncated"]
+    team = per_ship.sum(-1, keepdim=True).unsqueeze(-1)  # [B, 1, 1]
+    out["speaker_reward"], out["reward"] = team, team.expand(B, n, 1)
+    return ep, out
+
+
+def _pick_landmarks(sector: tuple[float, float, float, float], u):
+    """The first valid of ``T`` candidate placements per env from uniforms ``u [B, T, M, 2]``:
+    (landmarks ``[B, M, 2]``, whether any candidate was valid ``[B]``). ``sector``: half-angle
+    [rad], min and max distance [m], min separation [m]."""
+    half, lo, hi, min_separation = sector
+    bearing = (u[..., 0] * 2 - 1) * half
+    dist = torch.sqrt(lo**2 + (hi**2 - lo**2) * u[..., 1])  # uniform in area
+    pts = torch.stack((dist * torch.cos(bearing), dist * torch.sin(bearing)), dim=-1)
+    gaps = torch.linalg.vector_norm(pts.unsqueeze(-3) - pts.unsqueeze(-2), dim=-1)
+    eye = torch.eye(u.shape[-2], device=u.device, dtype=torch.bool)
+    ok = torch.where(eye, math.inf, gaps).flatten(-2).amin(-1) >= min_separation  # [B, T]
+    # the first valid candidate: the valid one with no valid one before it
+    first = ok & (ok.to(torch.int32).cumsum(-1) == 1)
+    picked = (pts * first[..., None, None].to(pts.dtype)).sum(1)
+    return picked, ok.any(-1)
+
+
+def _restart(k: Constants, mask, landmarks, target, heading, offsets, fields, ep: dict):
+    """New episodes in the envs of ``mask [B]`` (their ``landmarks [B, M, 2]`` already in place;
+    sampled ``target [B, n]``, ``heading [B, n]``): the merged states and the observation."""
+    B, n = fields.shape[1:]
+    ep = dict(ep)
+    m1 = mask.view(B, 1)
+    ep["landmarks"] = landmarks
+    ep["target"] = torch.where(m1, target, ep["target"])
+    ep["reached"] = ep["reached"] & ~m1
+    ep["wrong_first"] = ep["wrong_first"] & ~m1
+    ep["message_in"] = torch.where(mask.view(B, 1, 1), 0.0, ep["message_in"])
+    ep["step_count"] = torch.where(mask, 0, ep["step_count"])
+    zero = torch.zeros_like(heading)
+    speed = zero + k.start_speed
+    fresh = torch.stack(
+        (
+            zero,
+            offsets.expand(B, n),
+            heading,
+            speed,
+            zero,
+            zero,
+            zero,
+            zero + k.n_cruise * k.start_speed / k.cruise_speed,
+        )
+    )
+    fields = torch.where(mask.view(1, B, 1), fresh, fields)
+    out = _observe(k, fields, ep)
+    no = torch.zeros_like(mask).unsqueeze(-1)
+    out["terminated"], out["truncated"], out["done"] = no, no, no
+    return fields, ep, out
 
 
 class ShipNavigationEnv(ShipEnvBase):
     """Batched cooperative navigation with a speaker and ``n_ships`` ships (module docstring)."""
+
+    episode_fields = EPISODE_FIELDS
 
     def __init__(
         self,
@@ -70,12 +228,31 @@ class ShipNavigationEnv(ShipEnvBase):
         self.message_dim = cfg.k
         self.binary_messages = bool(binary_messages)
         self._distance_scale = cfg.landmark_distance_max
+        self.constants = Constants(
+            delta_max=self.params.delta_max,
+            L=self.params.L,
+            cruise_speed=self.cruise_speed,
+            n_cruise=self.n_cruise,
+            start_speed=cfg.start_speed,
+            distance_scale=cfg.landmark_distance_max,
+            goal_radius=cfg.goal_radius,
+            r_goal=cfg.r_goal,
+            lambda_goal=cfg.lambda_goal,
+            max_steps=self.max_steps,
+            binary_messages=self.binary_messages,
+        )
         B, n, M, k = self.num_envs, self.n_ships, self.n_landmarks, self.message_dim
         self.landmarks = self._zeros(B, M, 2)
         self.target = torch.zeros(B, n, dtype=torch.long, device=self.device)
         self.reached = torch.zeros(B, n, dtype=torch.bool, device=self.device)
         self.wrong_first = torch.zeros(B, n, dtype=torch.bool, device=self.device)
         self.message_in = self._zeros(B, n, k)
+        self._offsets = (
+            torch.arange(n, device=self.device, dtype=self.dtype) - (n - 1) / 2
+        ) * cfg.ship_spacing
+        self._step_fn = compiled(_transition) if self.compile_kernels else _transition
+        self._restart_fn = compiled(_restart) if self.compile_kernels else _restart
+        self._pick_fn = compiled(_pick_landmarks) if self.compile_kernels else _pick_landmarks
         self.group_sizes = {"speaker": 1, "ships": n}
         self._make_specs()
 
@@ -127,115 +304,66 @@ class ShipNavigationEnv(ShipEnvBase):
         self.done_spec = self._done_specs()
 
     # ---- episodes -----------------------------------------------------------------------------
-    def _sample_landmarks(self) -> torch.Tensor:
-        """Landmarks ``[B, M, 2]`` in the forward sector, pairwise ≥ ``min_separation`` apart.
+    def _sample_landmarks(self, count: int) -> torch.Tensor:
+        """Landmarks ``[count, M, 2]`` in the forward sector, pairwise ≥ ``min_separation`` apart.
 
         Batched rejection sampling, ``_REJECTION_TRIES`` candidates per env and round; envs with
         no valid candidate are drawn again (bounded rounds, then a ConfigError: infeasible).
         """
         cfg, M, T = self.cfg, self.n_landmarks, _REJECTION_TRIES
-        half = math.radians(cfg.sector_deg) / 2
-        lo, hi = cfg.landmark_distance_min, cfg.landmark_distance_max
-        out = self._zeros(self.num_envs, M, 2)
-        todo = torch.arange(self.num_envs, device=self.device)
+        sector = (math.radians(cfg.sector_deg) / 2, cfg.landmark_distance_min)
+        sector += (cfg.landmark_distance_max, cfg.min_separation)
+        out = self._zeros(count, M, 2)
+        todo = torch.arange(count, device=self.device)
         for _ in range(_REJECTION_ROUNDS):
-            B = todo.numel()
-            bearing = (self._rand(B, T, M) * 2 - 1) * half
-            dist = torch.sqrt(lo**2 + (hi**2 - lo**2) * self._rand(B, T, M))  # uniform in area
-            pts = torch.stack((dist * torch.cos(bearing), dist * torch.sin(bearing)), dim=-1)
-            eye = torch.eye(M, device=self.device, dtype=self.dtype)
-            gaps = torch.cdist(pts, pts) + eye * 1e9
-            ok = gaps.flatten(-2).amin(-1) >= cfg.min_separation  # [B, T]
-            good = ok.any(-1)
-            first = ok.float().argmax(-1)
-            out[todo[good]] = pts[good, first[good]]
-            todo = todo[~good]
-            if todo.numel() == 0:
+            picked, good = self._pick_fn(sector, self._rand(todo.numel(), T, M, 2))
+            if bool(good.all()):  # the common case: one round, no indexing
+                out[todo] = picked
                 return out
+            out[todo[good]] = picked[good]
+            todo = todo[~good]
         raise ConfigError(
             f"min_separation={cfg.min_separation!r}: no placement of {M} landmarks that far apart "
             f"found in the sector; lower it or widen sector_deg / landmark_distance_*"
         )
 
-    def _start_episodes(self, mask: torch.Tensor) -> None:
-        cfg, B, n = self.cfg, self.num_envs, self.n_ships
-        self.landmarks = torch.where(mask.view(B, 1, 1), self._sample_landmarks(), self.landmarks)
+    def _outputs(self, flat: dict[str, torch.Tensor]) -> dict:
+        """Nest the step functions' flat outputs as the TensorDict entries."""
+        speaker = {"observation": flat.pop("speaker_observation")}
+        ships = {"observation": flat.pop("observation"), "message_in": flat.pop("message_in")}
+        if "reward" in flat:
+            speaker["reward"], ships["reward"] = flat.pop("speaker_reward"), flat.pop("reward")
+        root = {key: flat.pop(key) for key in ("state", "done", "terminated", "truncated")}
+        return {"speaker": speaker, "ships": {**ships, "info": flat}, **root}
+
+    def _restart(self, mask: torch.Tensor) -> dict:
+        B, n = self.num_envs, self.n_ships
+        fresh = mask.nonzero().squeeze(-1)  # sample only the envs being reset
+        landmarks = self.landmarks.index_put((fresh,), self._sample_landmarks(fresh.numel()))
         target = torch.randint(self.n_landmarks, (B, n), generator=self.rng, device=self.device)
-        self.target = torch.where(mask.view(B, 1), target, self.target)
-        offsets = (
-            torch.arange(n, device=self.device, dtype=self.dtype) - (n - 1) / 2
-        ) * cfg.ship_spacing
-        position = torch.stack((torch.zeros_like(offsets), offsets), dim=-1).expand(B, n, 2)
-        heading = (self._rand(B, n) * 2 - 1) * math.radians(cfg.heading_jitter_deg)
-        speed = torch.full((B, n), cfg.start_speed, dtype=self.dtype, device=self.device)
-        self._start_ships(mask, position, heading, speed)
-        self.reached = self.reached & ~mask.view(B, 1)
-        self.wrong_first = self.wrong_first & ~mask.view(B, 1)
-
-    def _landmark_geometry(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Relative bearing [rad] and distance [m] of every landmark from every ship, [B, n, M]."""
-        s = self.ship_state
-        rel = self.landmarks.unsqueeze(1) - s[..., None, X : Y + 1]  # [B, n, M, 2]
-        dist = torch.linalg.vector_norm(rel, dim=-1)
-        bearing = wrap_to_pi(torch.atan2(rel[..., 1], rel[..., 0]) - s[..., PSI, None])
-        return bearing, dist
-
-    def _observe(self) -> dict:
-        B, n, M = self.num_envs, self.n_ships, self.n_landmarks
-        s = self.ship_state
-        u, v, beta = self._speed_features()
-        bearing, dist = self._landmark_geometry()
-        ship_obs = self._pack(
-            {
-                "u": u,
-                "v": v,
-                "beta": angle_feature(beta),
-                "delta": s[..., DELTA] / self.params.delta_max,
-                "r": s[..., R] * self.params.L / self.cruise_speed,
-                "bearing": angle_feature(bearing),
-                "distance": dist / self._distance_scale,
-                "ship_index": torch.eye(n, device=self.device, dtype=self.dtype).expand(B, n, n),
-            }
+        heading = (self._rand(B, n) * 2 - 1) * math.radians(self.cfg.heading_jitter_deg)
+        fields, ep, out = self._restart_fn(
+            self.constants,
+            mask,
+            landmarks,
+            target,
+            heading,
+            self._offsets,
+            self.ship_fields,
+            self._episode(),
         )
-        speaker_obs = F.one_hot(self.target, M).to(self.dtype).reshape(B, 1, n * M)
-        target_dist = dist.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
-        return {
-            "speaker": {"observation": speaker_obs},
-            "ships": {
-                "observation": ship_obs,
-                "message_in": self.message_in,
-                "info": {
-                    "position": s[..., X : Y + 1],
-                    "heading": s[..., PSI],
-                    "velocity": self._velocity(),
-                    "distance": target_dist,
-                    "rudder": s[..., DELTA],
-                    "reached": self.reached,
-                    "wrong_landmark_first": self.wrong_first,
-                },
-            },
-            "state": torch.cat((speaker_obs.reshape(B, -1), ship_obs.reshape(B, -1)), dim=-1),
-        }
+        self.ship_fields = fields
+        self._set_episode(ep)
+        return self._outputs(out)
 
-    def _deliver_messages(self, actions: dict[str, torch.Tensor]) -> None:
-        sent = actions["speaker"].clamp(-1.0, 1.0).expand(self.num_envs, self.n_ships, -1)
-        self.message_in = (sent > 0).to(self.dtype) if self.binary_messages else sent
-
-    def _advance_episode(self, before: dict[str, torch.Tensor]) -> torch.Tensor:
-        _, dist = self._landmark_geometry()
-        within = dist < self.cfg.goal_radius  # [B, n, M]
-        on_target = within.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
-        wrong = within.any(-1) & ~on_target
-        self.wrong_first = self.wrong_first | (wrong & ~self.reached)
-        reached_before = self.reached
-        self.reached = self.reached | on_target
-        target_dist = dist.gather(-1, self.target.unsqueeze(-1)).squeeze(-1)
-        return goal_reward(
-            reached_before, self.reached, target_dist, self.cfg.r_goal, self.cfg.lambda_goal
+    def _transition(
+        self, before: dict[str, torch.Tensor], actions: dict[str, torch.Tensor]
+    ) -> dict:
+        ep, out = self._step_fn(
+            self.constants, self.ship_fields, self._episode(), actions["speaker"]
         )
-
-    def _terminated(self) -> torch.Tensor:
-        return self.reached.all(-1)
+        self._set_episode(ep)
+        return self._outputs(out)
 
     # ---- metrics ------------------------------------------------------------------------------
     def episode_metrics(self, rollout: TensorDictBase) -> dict[str, torch.Tensor]:

@@ -28,7 +28,13 @@ from torchrl.collectors import Collector
 from tqdm import tqdm
 
 from marine_rl.algos import Algorithm, make_algo
-from marine_rl.config.run import RESUMABLE_FIELDS, RunConfig, build_run_config
+from marine_rl.config.run import (
+    RESUMABLE_FIELDS,
+    RunConfig,
+    build_run_config,
+    default_threads,
+    upgrade_saved,
+)
 from marine_rl.config.store import compose_run
 from marine_rl.envs import make_env
 from marine_rl.errors import ConfigError, check_output_dir
@@ -82,11 +88,12 @@ def check_resumable(old: dict[str, Any], run: RunConfig, path: Path) -> None:
     """Refuse to resume a checkpoint whose config differs from ``run`` outside the budget,
     evaluation and logging fields, naming every difference in one line."""
     try:
-        before = _leaves(build_run_config(old).to_dict())
+        before = _leaves(build_run_config(upgrade_saved(old)).to_dict())
     except ConfigError as err:
         raise ConfigError(f"checkpoint {str(path)!r} has an invalid config: {err}") from None
     after = _leaves(run.to_dict())
-    allowed = {f"experiment.{name}" for name in RESUMABLE_FIELDS}
+    # plus the kernels switch: compiled and eager steps agree within float tolerance
+    allowed = {f"experiment.{name}" for name in RESUMABLE_FIELDS} | {"scenario.compile_kernels"}
     changed = [
         f"{key} {before.get(key)!r} -> {after.get(key)!r}"
         for key in sorted(set(before) | set(after))
@@ -133,7 +140,9 @@ class Experiment:
         check_resources(self.config, eval_episodes)
         torch.manual_seed(run.seed)  # network initialisation
         self.env = self.make_env(exp.num_envs, run.seed)
-        self.eval_env = self.make_env(eval_episodes or exp.eval_episodes, exp.eval_seed + run.seed)
+        self.eval_env = self.make_env(
+            eval_episodes or exp.eval_episodes, exp.eval_seed + run.seed, compile_kernels=False
+        )
         self.algo: Algorithm = make_algo(run.algo, self.env, exp.frames, run.device)
         self.counters = {"frames": 0, "iterations": 0, "last_eval": 0, "last_checkpoint": 0}
         self._resume_rng: dict | None = None
@@ -146,10 +155,18 @@ class Experiment:
         """Compose ``conf/`` with command-line style overrides (``+scenario=…``, ``seed=1``)."""
         return cls(compose_run(overrides), run_dir)
 
-    def make_env(self, num_envs: int, seed: int):
-        """An env of this run's scenario and channel."""
+    def make_env(self, num_envs: int, seed: int, compile_kernels: bool | None = None):
+        """An env of this run's scenario and channel (evaluation envs: ``compile_kernels=False``,
+        a compile per batch shape costs more than their few steps)."""
         run = self.config
-        return make_env(run.scenario, run.channel, num_envs=num_envs, device=run.device, seed=seed)
+        return make_env(
+            run.scenario,
+            run.channel,
+            num_envs=num_envs,
+            device=run.device,
+            seed=seed,
+            compile_kernels=compile_kernels,
+        )
 
     # ---- state --------------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
@@ -222,7 +239,7 @@ class Experiment:
         evaluation's, seeded ``eval_seed + seed + 1``)."""
         run, exp = self.config, self.config.experiment
         seed = exp.eval_seed + run.seed + 1 if seed is None else seed
-        env = self.make_env(episodes or exp.final_eval_episodes, seed)
+        env = self.make_env(episodes or exp.final_eval_episodes, seed, compile_kernels=False)
         summary, _, _ = evaluate_policy(env, self.algo.policy, seed)
         return summary
 
@@ -230,7 +247,7 @@ class Experiment:
     def run(self) -> dict[str, Any]:
         """Train (or resume) in the run directory, then evaluate; return the final summary."""
         run, exp = self.config, self.config.experiment
-        torch.set_num_threads(exp.threads)
+        torch.set_num_threads(exp.threads or default_threads())
         ckpt_path = self.run_dir / CHECKPOINT_NAME
         if ckpt_path.exists():  # refused before anything is written
             check_resumable(load_checkpoint(ckpt_path)["config"], run, ckpt_path)
@@ -255,7 +272,7 @@ class Experiment:
     def _final(self, logger: RunLogger) -> dict[str, Any]:
         run, exp = self.config, self.config.experiment
         seed = exp.eval_seed + run.seed + 1
-        final_env = self.make_env(exp.final_eval_episodes, seed)
+        final_env = self.make_env(exp.final_eval_episodes, seed, compile_kernels=False)
         summary, _, rollout = evaluate_policy(final_env, self.algo.policy, seed)
         meta = {"scenario": run.scenario_name, "algo": run.algo.name}
         summary.update(frames=self.counters["frames"], **meta)

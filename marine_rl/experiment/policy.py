@@ -11,7 +11,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import TransformedEnv
 
 from marine_rl.algos import make_algo
-from marine_rl.config.run import RunConfig, build_run_config
+from marine_rl.config.run import RunConfig, build_run_config, upgrade_saved
 from marine_rl.envs import make_env
 from marine_rl.errors import ConfigError
 from marine_rl.experiment.checkpoint import load_checkpoint
@@ -28,8 +28,9 @@ def policy_from_checkpoint(
 ) -> tuple[TensorDictModuleBase, TransformedEnv, RunConfig]:
     """(deterministic policy, env with ``num_envs`` envs seeded ``seed``, run config) of a loaded
     checkpoint; ``config`` replaces its config (e.g. another channel)."""
-    run = build_run_config(config or ckpt["config"])
-    trained = build_run_config(ckpt["config"]).channel
+    saved = upgrade_saved(ckpt["config"])
+    run = build_run_config(upgrade_saved(config) if config else saved)
+    trained = build_run_config(saved).channel
     if trained is not None and run.channel is not None and trained.binary != run.channel.binary:
         kind = "bits" if trained.binary else "real-valued messages"
         raise ConfigError(
@@ -38,7 +39,14 @@ def policy_from_checkpoint(
             + ("bsc" if trained.binary else "perfect, blocked or awgn")
         )
     check_resources(run, num_envs)
-    env = make_env(run.scenario, run.channel, num_envs=num_envs, device=run.device, seed=seed)
+    env = make_env(
+        run.scenario,
+        run.channel,
+        num_envs=num_envs,
+        device=run.device,
+        seed=seed,
+        compile_kernels=False,
+    )
     algo = make_algo(run.algo, env, run.experiment.frames, run.device)
     algo.load_state_dict(ckpt["algo"])
     return algo.policy, env, run

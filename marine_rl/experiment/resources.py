@@ -32,7 +32,7 @@ def available_memory() -> int | None:
 
 def step_bytes(run: RunConfig) -> int:
     """Bytes of one env step of the run's scenario and channel (one env; ``next`` included)."""
-    env = make_env(run.scenario, run.channel, num_envs=1, seed=0)
+    env = make_env(run.scenario, run.channel, num_envs=1, seed=0, compile_kernels=False)
     td = env.rand_step(env.reset())
     return int(td.bytes())
 

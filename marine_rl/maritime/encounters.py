@@ -17,7 +17,9 @@ episodes, R_b − R_a is drawn in ±``radius_jitter`` [m]; with probability ``bo
 is drawn over the whole ±(R2 − R1) instead, which yields the paper's bow-crossing cases
 (|R_a − R_b| > 23.7 m) and a continuous spread of |R_a − R_b| for experiment X9.
 
-Every random number comes from the ``torch.Generator`` passed in; no loop over samples.
+Every random number comes from the ``torch.Generator`` passed in, drawn in one call as a block
+of uniforms that pure tensor code maps to episodes (so a compiled reset can run it); no loop
+over samples.
 Config angles are in degrees (config edge); everything returned is SI (m, s, rad).
 """
 
@@ -64,43 +66,34 @@ def _speed(cfg: EncounterConfig) -> float:
     return cfg.speed
 
 
-def _uniform(
-    shape: tuple[int, ...],
-    low: Tensor | float,
-    high: Tensor | float,
-    generator: torch.Generator | None,
-    device: torch.device | str | None,
-    dtype: torch.dtype,
-) -> Tensor:
-    u = torch.rand(shape, generator=generator, device=device, dtype=dtype)
-    return low + (high - low) * u
+#: Uniforms in [0, 1) per two-ship encounter (:func:`encounters_from_uniforms`).
+ENCOUNTER_UNIFORMS = 16
 
 
-def sample_encounters(
-    cfg: EncounterConfig,
-    batch_shape: tuple[int, ...] | torch.Size | int,
-    generator: torch.Generator | None = None,
-    device: torch.device | str | None = None,
-    dtype: torch.dtype = torch.float32,
-) -> EncounterSample:
-    """Draw ``batch_shape`` two-ship encounters (module docstring). ``generator`` must live on
-    ``device``; the same generator state gives the same samples.
-    """
-    speed = _speed(cfg)
-    shape = (batch_shape,) if isinstance(batch_shape, int) else tuple(batch_shape)
-    ship_shape = (*shape, 2)
+def fleet_uniforms(n_ships: int) -> int:
+    """Uniforms in [0, 1) per episode of ``n_ships`` ships (:func:`fleet_from_uniforms`)."""
+    return ENCOUNTER_UNIFORMS if n_ships == 2 else 2 + 3 * n_ships
 
-    def uni(low: Tensor | float, high: Tensor | float, sh: tuple[int, ...] = shape) -> Tensor:
-        return _uniform(sh, low, high, generator, device, dtype)
+
+def encounters_from_uniforms(cfg: EncounterConfig, speed: float, u: Tensor) -> dict[str, Tensor]:
+    """Two-ship encounters (module docstring) from ``u [ENCOUNTER_UNIFORMS, ...]`` uniforms in
+    [0, 1) (draw-leading, so a compiled kernel reads each draw contiguously), at straight-line
+    ``speed`` [m/s]: the fields of :class:`EncounterSample` as a dict. Pure tensor code (no
+    generator, no validation), so it compiles."""
+    draws = iter(u.unbind(0))
+
+    def uni(low: Tensor | float, high: Tensor | float) -> Tensor:
+        return low + (high - low) * next(draws)
 
     # encounter type by inverse CDF over the three weights
-    w = torch.tensor(
-        [cfg.weight_head_on, cfg.weight_crossing, cfg.weight_overtaking],
-        dtype=torch.float64,
-    )
-    cdf = (w.cumsum(0) / w.sum())[:-1].to(device=device, dtype=dtype)
+    w = (cfg.weight_head_on, cfg.weight_crossing, cfg.weight_overtaking)
+    total = sum(w)
     u_type = uni(0.0, 1.0)
-    encounter = int(Encounter.HEAD_ON) + (u_type.unsqueeze(-1) >= cdf).sum(-1)
+    encounter = (
+        int(Encounter.HEAD_ON)
+        + (u_type >= w[0] / total).long()
+        + (u_type >= (w[0] + w[1]) / total).long()
+    )
     head_on = encounter == int(Encounter.HEAD_ON)
     overtaking = encounter == int(Encounter.OVERTAKING)
 
@@ -120,7 +113,8 @@ def sample_encounters(
     # head-on / crossing: equal speeds, R_b − R_a = delta with both radii in [R1, R2]
     span = cfg.r2 - cfg.r1
     wide = uni(0.0, 1.0) < cfg.bow_crossing_prob
-    delta = torch.where(wide, uni(-span, span), uni(-cfg.radius_jitter, cfg.radius_jitter))
+    delta_wide, delta_near = uni(-span, span), uni(-cfg.radius_jitter, cfg.radius_jitter)
+    delta = torch.where(wide, delta_wide, delta_near)
     r_a = uni(cfg.r1 + (-delta).clamp(min=0.0), cfg.r2 - delta.clamp(min=0.0))
     radius_equal = torch.stack((r_a, r_a + delta), dim=-1)
 
@@ -129,39 +123,100 @@ def sample_encounters(
     jit = uni(-cfg.radius_jitter, cfg.radius_jitter)
     r_fast = uni(torch.clamp((cfg.r1 - jit) / rho, min=cfg.r1), cfg.r2)
     r_slow = torch.clamp(rho * r_fast + jit, max=cfg.r2)
-    ship0_fast = uni(0.0, 1.0) < 0.5
+    ship0_fast = (uni(0.0, 1.0) < 0.5).unsqueeze(-1)
     radius_ot = torch.where(
-        ship0_fast.unsqueeze(-1),
-        torch.stack((r_fast, r_slow), dim=-1),
-        torch.stack((r_slow, r_fast), dim=-1),
+        ship0_fast, torch.stack((r_fast, r_slow), dim=-1), torch.stack((r_slow, r_fast), dim=-1)
     )
     ones = torch.ones_like(rho)
     ratio_ot = torch.where(
-        ship0_fast.unsqueeze(-1),
-        torch.stack((ones, rho), dim=-1),
-        torch.stack((rho, ones), dim=-1),
+        ship0_fast, torch.stack((ones, rho), dim=-1), torch.stack((rho, ones), dim=-1)
     )
 
     radius = torch.where(overtaking.unsqueeze(-1), radius_ot, radius_equal)
     ratio = torch.where(overtaking.unsqueeze(-1), ratio_ot, torch.ones_like(ratio_ot))
 
     eps = math.radians(cfg.heading_jitter_deg)
-    heading = wrap_to_pi(track + uni(-eps, eps, ship_shape))
-    meeting_point = torch.zeros((*shape, 2), device=device, dtype=dtype)
-    position = meeting_point.unsqueeze(-2) - radius.unsqueeze(-1) * heading_vector(track)
+    heading = wrap_to_pi(track + torch.stack((uni(-eps, eps), uni(-eps, eps)), dim=-1))
+    position = -radius.unsqueeze(-1) * heading_vector(track)  # P is the origin
     travel = radius + cfg.goal_distance * ratio
     goal = position + travel.unsqueeze(-1) * heading_vector(heading)
-    return EncounterSample(
-        position=position,
-        heading=heading,
-        goal=goal,
-        speed=speed * ratio,
-        rev_fraction=ratio,
-        meeting_point=meeting_point,
-        radius=radius,
-        encounter=encounter,
-        batch_size=list(shape),
+    return {
+        "position": position,
+        "heading": heading,
+        "goal": goal,
+        "speed": speed * ratio,
+        "rev_fraction": ratio,
+        "meeting_point": torch.zeros_like(position[..., 0, :]),
+        "radius": radius,
+        "encounter": encounter,
+    }
+
+
+def fleet_from_uniforms(
+    cfg: EncounterConfig, n_ships: int, speed: float, u: Tensor
+) -> dict[str, Tensor]:
+    """:func:`sample_fleet`'s episodes from ``u [fleet_uniforms(n_ships), ...]`` uniforms in
+    [0, 1): the fields of :class:`EncounterSample` as a dict (pure tensor code)."""
+    if n_ships == 2:
+        return encounters_from_uniforms(cfg, speed, u)
+    n = n_ships
+    spacing = 2 * math.pi / n
+    index = torch.arange(n, device=u.device, dtype=u.dtype)
+    u = u.movedim(0, -1)  # [..., draws]
+    phi0, base_u = u[..., 0:1], u[..., 1:2]
+    jitter_phi, jitter_r, jitter_psi = (
+        u[..., 2 : 2 + n],
+        u[..., 2 + n : 2 + 2 * n],
+        u[..., 2 + 2 * n :],
     )
+    phi = (-math.pi + 2 * math.pi * phi0) + spacing * index + (2 * jitter_phi - 1) * (spacing / 3)
+    low, high = cfg.r1 + cfg.radius_jitter, cfg.r2 - cfg.radius_jitter
+    base = low + (high - low) * base_u
+    radius = base + (2 * jitter_r - 1) * cfg.radius_jitter
+    position = radius.unsqueeze(-1) * heading_vector(phi)
+    eps = math.radians(cfg.heading_jitter_deg)
+    heading = wrap_to_pi(phi + math.pi + (2 * jitter_psi - 1) * eps)
+    goal = position + (radius + cfg.goal_distance).unsqueeze(-1) * heading_vector(heading)
+    ones = torch.ones_like(radius)
+    return {
+        "position": position,
+        "heading": heading,
+        "goal": goal,
+        "speed": speed * ones,
+        "rev_fraction": ones,
+        "meeting_point": torch.zeros_like(position[..., 0, :]),
+        "radius": radius,
+        "encounter": torch.zeros_like(radius[..., 0], dtype=torch.long),
+    }
+
+
+def _draw(
+    cfg: EncounterConfig,
+    n_ships: int,
+    batch_shape: tuple[int, ...] | torch.Size | int,
+    generator: torch.Generator | None,
+    device: torch.device | str | None,
+    dtype: torch.dtype,
+) -> EncounterSample:
+    speed = _speed(cfg)
+    shape = (batch_shape,) if isinstance(batch_shape, int) else tuple(batch_shape)
+    u = torch.rand(
+        (fleet_uniforms(n_ships), *shape), generator=generator, device=device, dtype=dtype
+    )
+    return EncounterSample(**fleet_from_uniforms(cfg, n_ships, speed, u), batch_size=list(shape))
+
+
+def sample_encounters(
+    cfg: EncounterConfig,
+    batch_shape: tuple[int, ...] | torch.Size | int,
+    generator: torch.Generator | None = None,
+    device: torch.device | str | None = None,
+    dtype: torch.dtype = torch.float32,
+) -> EncounterSample:
+    """Draw ``batch_shape`` two-ship encounters (module docstring). ``generator`` must live on
+    ``device``; the same generator state gives the same samples.
+    """
+    return _draw(cfg, 2, batch_shape, generator, device, dtype)
 
 
 def straight_line_min_distance(
@@ -201,36 +256,4 @@ def sample_fleet(
     [R1, R2], heading for P; goals lie ``goal_distance`` beyond P. Encounter types then follow
     from the geometry (the env classifies every pair); ``encounter`` is NONE here.
     """
-    if n_ships == 2:
-        return sample_encounters(cfg, batch_shape, generator, device, dtype)
-    speed = _speed(cfg)
-    shape = (batch_shape,) if isinstance(batch_shape, int) else tuple(batch_shape)
-
-    def uni(low: float | Tensor, high: float | Tensor, sh: tuple[int, ...]) -> Tensor:
-        return _uniform(sh, low, high, generator, device, dtype)
-
-    spacing = 2 * math.pi / n_ships
-    index = torch.arange(n_ships, device=device, dtype=dtype)
-    phi = (
-        uni(-math.pi, math.pi, (*shape, 1))
-        + spacing * index
-        + uni(-spacing / 3, spacing / 3, (*shape, n_ships))
-    )
-    base = uni(cfg.r1 + cfg.radius_jitter, cfg.r2 - cfg.radius_jitter, (*shape, 1))
-    radius = base + uni(-cfg.radius_jitter, cfg.radius_jitter, (*shape, n_ships))
-    position = radius.unsqueeze(-1) * heading_vector(phi)
-    eps = math.radians(cfg.heading_jitter_deg)
-    heading = wrap_to_pi(phi + math.pi + uni(-eps, eps, (*shape, n_ships)))
-    goal = position + (radius + cfg.goal_distance).unsqueeze(-1) * heading_vector(heading)
-    ones = torch.ones((*shape, n_ships), device=device, dtype=dtype)
-    return EncounterSample(
-        position=position,
-        heading=heading,
-        goal=goal,
-        speed=speed * ones,
-        rev_fraction=ones,
-        meeting_point=torch.zeros((*shape, 2), device=device, dtype=dtype),
-        radius=radius,
-        encounter=torch.zeros(shape, dtype=torch.long, device=device),
-        batch_size=list(shape),
-    )
+    return _draw(cfg, n_ships, batch_shape, generator, device, dtype)

@@ -54,6 +54,11 @@ def _bounds(spec: TensorSpec) -> tuple[np.ndarray, np.ndarray]:
     return np.full(shape, -np.inf, np.float32), np.full(shape, np.inf, np.float32)
 
 
+def _item(array: np.ndarray) -> np.ndarray | np.generic:
+    """A 0-d array as a numpy scalar, anything else as it is."""
+    return array[()] if array.ndim == 0 else array
+
+
 def _numpy(value: torch.Tensor) -> np.ndarray | np.generic:
     array = value.detach().cpu().numpy()
     if array.dtype == np.float64:
@@ -110,7 +115,7 @@ class ShipParallelEnv(ParallelEnv):
         self.possible_agents: list[str] = (["speaker_0"] if self.has_speaker else []) + ships
         self.agents: list[str] = []
         self._build_spaces()
-        self._td: TensorDictBase | None = None
+        self._td: TensorDictBase | dict | None = None  # the last step's entries
         self._frames: list[TensorDictBase] = []
 
     # ---- spaces -------------------------------------------------------------------------------
@@ -146,26 +151,26 @@ class ShipParallelEnv(ParallelEnv):
         return self.action_spaces[agent]
 
     # ---- conversion ---------------------------------------------------------------------------
-    def _observations(self, td: TensorDictBase) -> dict[str, np.ndarray]:
+    def _observations(self, data) -> dict[str, np.ndarray]:
+        """Per-agent observations of a step's entries (a TensorDict or nested dicts)."""
         out = {}
         if self.has_speaker:
-            out["speaker_0"] = _numpy(td.get(("speaker", "observation"))[0, 0]).astype(np.float32)
-        ship_obs = torch.cat(
-            (td.get(("ships", "observation"))[0], td.get(("ships", "message_in"))[0]), dim=-1
-        )
+            out["speaker_0"] = _numpy(data["speaker"]["observation"][0, 0]).astype(np.float32)
+        ships = data["ships"]
+        ship_obs = torch.cat((ships["observation"][0], ships["message_in"][0]), dim=-1)
         ship_obs = ship_obs.detach().cpu().numpy().astype(np.float32)
         for i in range(self.n_ships):
             out[f"ship_{i}"] = ship_obs[i]
         return out
 
-    def _infos(self, td: TensorDictBase) -> dict[str, dict[str, Any]]:
-        info = td.get(("ships", "info"))[0]
+    def _infos(self, data) -> dict[str, dict[str, Any]]:
+        arrays = {key: _numpy(value[0]) for key, value in data["ships"]["info"].items()}
         out: dict[str, dict[str, Any]] = {"speaker_0": {}} if self.has_speaker else {}
         for i in range(self.n_ships):
-            out[f"ship_{i}"] = {key: _numpy(value) for key, value in info[i].items()}
+            out[f"ship_{i}"] = {key: _item(value[i]) for key, value in arrays.items()}
         return out
 
-    def _actions(self, actions: dict[str, Any]) -> TensorDictBase:
+    def _actions(self, actions: dict[str, Any]) -> dict[str, torch.Tensor]:
         missing = [a for a in self.agents if a not in actions]
         unknown = [a for a in actions if a not in self.agents]
         if missing or unknown:
@@ -173,24 +178,25 @@ class ShipParallelEnv(ParallelEnv):
                 f"actions must name every live agent {self.agents}: "
                 f"missing {missing}, unknown {unknown}"
             )
-        td = self._td.clone()
         spec = self.env.action_spec
         dev, dtype = self.base_env.device, self.base_env.dtype
 
-        def tensor(agent: str) -> torch.Tensor:
+        def array(agent: str) -> np.ndarray:
             shape = self.action_spaces[agent].shape
             value = np.asarray(actions[agent], dtype=np.float32)
             if value.shape != shape:
                 raise ValueError(f"action of {agent} has shape {value.shape}, expected {shape}")
-            return torch.as_tensor(value, dtype=dtype, device=dev)
+            return value
 
+        def tensor(group: str, value: np.ndarray) -> torch.Tensor:
+            value = torch.from_numpy(value).to(device=dev, dtype=dtype)
+            return value.reshape(spec[group, "action"].shape)
+
+        out = {}
         if self.has_speaker:
-            td.set(
-                ("speaker", "action"), tensor("speaker_0").reshape(spec["speaker", "action"].shape)
-            )
-        ships = torch.stack([tensor(f"ship_{i}") for i in range(self.n_ships)])
-        td.set(("ships", "action"), ships.reshape(spec["ships", "action"].shape))
-        return td
+            out["speaker"] = tensor("speaker", array("speaker_0"))
+        out["ships"] = tensor("ships", np.stack([array(f"ship_{i}") for i in range(self.n_ships)]))
+        return out
 
     def _frame(self, td: TensorDictBase) -> TensorDictBase:
         """What :meth:`render` needs of a state (kept only when rendering)."""
@@ -216,14 +222,20 @@ class ShipParallelEnv(ParallelEnv):
         (observations, rewards, terminations, truncations, infos)."""
         if self._td is None or not self.agents:
             raise RuntimeError("the episode is over (or never started): call reset() first")
-        td = self.env.step(self._actions(actions))
-        nxt = td.get("next")
+        acts = self._actions(actions)
+        if self.env is self.base_env and self.render_mode is None:
+            nxt = self.base_env.step_tensors(acts)  # no channel, no frames: skip the TensorDicts
+        else:
+            td = self._td.clone()
+            for group, value in acts.items():
+                td.set((group, "action"), value)
+            nxt = self.env.step(td).get("next")
+            if self.render_mode is not None:
+                self._frames.append(self._frame(nxt))
         self._td = nxt
-        if self.render_mode is not None:
-            self._frames.append(self._frame(nxt))
-        team = float(nxt.get(("ships", "reward"))[0, 0, 0])
-        terminated = bool(nxt.get("terminated").any())
-        truncated = bool(nxt.get("truncated").any()) and not terminated
+        team = float(nxt["ships"]["reward"][0, 0, 0])
+        terminated = bool(nxt["terminated"].any())
+        truncated = bool(nxt["truncated"].any()) and not terminated
         agents = list(self.agents)
         rewards = dict.fromkeys(agents, team)
         terminations = dict.fromkeys(agents, terminated)
@@ -238,7 +250,7 @@ class ShipParallelEnv(ParallelEnv):
         """The global state (root ``"state"`` of the env) as float32."""
         if self._td is None:
             raise RuntimeError("call reset() before state()")
-        return self._td.get("state")[0].detach().cpu().numpy().astype(np.float32)
+        return self._td["state"][0].detach().cpu().numpy().astype(np.float32)
 
     def render(self) -> np.ndarray | None:
         """``rgb_array``: an ``[H, W, 3]`` uint8 top view of the episode so far."""

@@ -110,7 +110,7 @@ def test_ship_observation_is_observation_then_message():
     message = np.array([0.25, -0.5], dtype=np.float32)
     obs, *_ = env.step({"speaker_0": message, "ship_0": np.zeros(2, np.float32)})
     np.testing.assert_allclose(obs["ship_0"][dim:], message)  # heard one step later
-    torch_obs = env._td.get(("ships", "observation"))[0, 0].numpy()
+    torch_obs = env._td["ships"]["observation"][0, 0].numpy()
     np.testing.assert_array_equal(obs["ship_0"][:dim], torch_obs)
 
 
