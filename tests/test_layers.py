@@ -1,7 +1,7 @@
 """The import graph keeps its layers: an import only points down, never up, and never in a cycle.
 
-Lowest first: errors / resources / config / analysis, then dynamics and comm, maritime and viz
-(which draw from rollouts), envs, algos, experiment, and the command lines on top.
+Lowest first: errors / resources / accel / config / analysis, then dynamics and comm, maritime
+and viz (which draw from rollouts), envs, algos, experiment, and the command lines on top.
 """
 
 import ast
@@ -9,7 +9,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1] / "marine_rl"
 LAYERS = [
-    ("marine_rl.errors", "marine_rl.resources", "marine_rl.config", "marine_rl.analysis"),
+    (
+        "marine_rl.errors",
+        "marine_rl.resources",
+        "marine_rl.accel",
+        "marine_rl.config",
+        "marine_rl.analysis",
+    ),
     ("marine_rl.dynamics", "marine_rl.comm"),
     ("marine_rl.maritime", "marine_rl.viz"),
     ("marine_rl.envs",),
