@@ -197,6 +197,8 @@ def main(argv: list[str] | None = None) -> int:
         "--baseline", type=Path, default=None, help="also time the code of this checkout"
     )
     args, _ = parse_checked(parser, argv)  # all checked before anything trains
+    if args.baseline is not None and not (args.baseline / "marine_rl" / "__init__.py").is_file():
+        parser.exit(2, f"error: --baseline={str(args.baseline)!r} is not a marine_rl checkout\n")
     rows = []
     for scenario in args.cases:
         with tempfile.TemporaryDirectory() as tmp:
