@@ -5,7 +5,8 @@ that also reads the other groups' actions (the speaker's message, in navigation)
 bootstrapped. :class:`MADDPGLoss` is the small TorchRL ``LossModule`` that closes that gap:
 
 - target: y_g = r_g + γ (1 − terminated) Q′_g(o′, μ′_1(o′_1), …, μ′_G(o′_G)) — every group's
-  *target* actor acts at s′ (a Gumbel-softmax head with a fresh sample, as openai/maddpg);
+  *target* actor acts at s′ (a Gumbel-softmax head with a fresh sample, as openai/maddpg, or
+  its mode: ``GumbelSoftmaxHead.target_action``);
 - critic loss: (Q_g(o, a) − y_g)², with all actions from the batch;
 - actor loss: −Q_g(o, a_{−g}, μ_g(o_g)): the other groups' actions come from the batch; a
   Gumbel-softmax head differentiates through a fresh relaxed sample.
@@ -70,9 +71,24 @@ def mlp_forward(x: torch.Tensor, layers: Layers) -> torch.Tensor:
     return x.view(*lead, -1) if shared else x
 
 
+def signalling_information(logits: torch.Tensor) -> torch.Tensor:
+    """H(p̄) − mean H(p) [nats] of the words p = softmax(logits) ``[B, n, K]``, p̄ their batch
+    mean per agent: the mutual information between what a speaker observes and what it says,
+    estimated over the batch (Eccles et al. 2019, positive signalling); mean over agents."""
+    log_p = torch.log_softmax(logits, dim=-1)
+    p = log_p.exp()
+    mean_p = p.mean(0)
+    marginal = -(mean_p * mean_p.clamp_min(1e-12).log()).sum(-1)  # [n]
+    conditional = -(p * log_p).sum(-1).mean(0)  # [n]
+    return (marginal - conditional).mean()
+
+
 class MADDPGLoss(LossModule):
     """Deterministic policy-gradient losses for every group; outputs ``loss_actor_<g>``,
-    ``loss_value_<g>`` and diagnostics ``q_<g>``, ``target_<g>``.
+    ``loss_value_<g>`` and diagnostics ``q_<g>``, ``target_<g>`` (and ``signalling_<g>``).
+
+    ``signalling``: per message group with a Gumbel-softmax head, the weight of the
+    :func:`signalling_information` bonus in its actor loss.
 
     ``autocast``: ``None`` (float32) or a dtype (``torch.bfloat16``) the networks' matrix products
     run in; the losses stay float32.
@@ -86,12 +102,14 @@ class MADDPGLoss(LossModule):
         action_penalty: float = 0.0,
         logit_penalty: float = 0.0,
         autocast: torch.dtype | None = None,
+        signalling: Mapping[str, float] | None = None,
     ):
         super().__init__()
         self.groups = list(actors)
         self.gamma = float(gamma)
         self.action_penalty = float(action_penalty)
         self.logit_penalty = float(logit_penalty)
+        self.signalling = {g: float(w) for g, w in (signalling or {}).items() if w}
         self.autocast = autocast
         with warnings.catch_warnings():  # per-group names cannot be class annotations
             warnings.filterwarnings("ignore", message="The name .* wasn't part of the annotations")
@@ -134,20 +152,20 @@ class MADDPGLoss(LossModule):
             self._layers = layers
         return self._layers
 
-    def _act(self, g: str, values: Mapping, layers: Layers) -> tuple[torch.Tensor, torch.Tensor]:
-        """(pre-squash outputs, action) of group ``g``'s actor ``[B, n_g, ·]``."""
+    def _act(
+        self, g: str, values: Mapping, layers: Layers, target: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(pre-squash outputs, action) of group ``g``'s actor ``[B, n_g, ·]``; ``target``:
+        the action of a target actor at s′ (a Gumbel-softmax head's ``target_action``, else
+        the head under the loss's exploration type)."""
         x = torch.cat([values[k] for k in self._actor_keys[g]], dim=-1)
         unshared = layers[0][0].dim() == 3
         logits = mlp_forward(x.transpose(0, -2) if unshared else x, layers)
         logits = (logits.transpose(0, -2) if unshared else logits).float()
-        return logits, self._heads[g](logits)
-
-    def _target_exploration(self, g: str) -> contextlib.AbstractContextManager:
-        """The exploration type group ``g``'s target actor acts under at s′: its head's
-        ``target_exploration`` (a Gumbel-softmax head: sampled, as openai/maddpg) or the
-        loss's own (deterministic)."""
-        mode = getattr(self._heads[g], "target_exploration", None)
-        return set_exploration_type(mode) if mode is not None else contextlib.nullcontext()
+        head = self._heads[g]
+        if target and hasattr(head, "target_action"):
+            return logits, head.target_action(logits)
+        return logits, head(logits)
 
     def _critic_input(self, g: str, values: Mapping) -> torch.Tensor:
         if self._joint[g]:  # JointCritic: every group's inputs, flattened over agents
@@ -186,8 +204,8 @@ class MADDPGLoss(LossModule):
         with cast:
             with torch.no_grad():
                 for h in self.groups:
-                    with self._target_exploration(h):
-                        nxt[(h, "action")] = self._act(h, nxt, layers[f"target_actor_{h}"])[1]
+                    target_actor = layers[f"target_actor_{h}"]
+                    nxt[(h, "action")] = self._act(h, nxt, target_actor, target=True)[1]
                 not_term = 1.0 - tensordict.get(("next", "terminated")).to(
                     torch.get_default_dtype()
                 )
@@ -215,5 +233,9 @@ class MADDPGLoss(LossModule):
                     loss = loss + self.action_penalty * action.pow(2).mean()
                 if self.logit_penalty:  # pre-squash, as Lowe et al.: keeps tanh out of saturation
                     loss = loss + self.logit_penalty * logits.pow(2).mean()
+                if g in self.signalling:
+                    information = signalling_information(logits / self._heads[g].tau)
+                    out[f"signalling_{g}"] = information.detach()
+                    loss = loss - self.signalling[g] * information
                 out[f"loss_actor_{g}"] = loss
         return TensorDict(out, batch_size=[])

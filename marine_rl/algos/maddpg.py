@@ -99,6 +99,7 @@ class MADDPG:
         self.groups = group_dims(env)
         binary = getattr(env.base_env, "binary_messages", False)
         self.heads = cfg.heads(list(self.groups))
+        hard = cfg.hard(list(self.groups))
         categorical = getattr(env.base_env, "categorical_groups", None)  # None: any group
         for g, head in self.heads.items():
             if head == "gumbel" and categorical is not None and g not in categorical:
@@ -134,7 +135,12 @@ class MADDPG:
                     "straight_through": cfg.bit_gradient == "straight_through",
                 },
                 head=self.heads[g],
-                gumbel_options={"tau": cfg.gumbel_tau, "deterministic": cfg.gumbel_eval},
+                gumbel_options={
+                    "tau": cfg.gumbel_tau,
+                    "deterministic": cfg.gumbel_eval,
+                    "hard": hard[g],
+                    "target": cfg.gumbel_target,
+                },
             ).to(device)
         critics = {
             g: make_critic(g, self.groups, cfg.critic_hidden, centralised=cfg.name == "maddpg").to(
@@ -182,6 +188,7 @@ class MADDPG:
             action_penalty=cfg.action_penalty,
             logit_penalty=cfg.logit_penalty,
             autocast=AUTOCAST[cfg.autocast],
+            signalling={g: cfg.signalling for g in self._signalling_groups(env)},
         )
         self.target_updater = ForeachSoftUpdate(self.loss, tau=cfg.tau)
         self.actor_params = [
@@ -206,6 +213,21 @@ class MADDPG:
         )
         self.keys = self._transition_keys()
         self.frames = 0
+
+    def _signalling_groups(self, env) -> list[str]:
+        """The groups ``algo.signalling`` applies to: the env's message groups with a Gumbel
+        head; a positive weight with none is a config error."""
+        if not self.cfg.signalling:
+            return []
+        talking = getattr(env.base_env, "message_groups", ())
+        groups = [g for g in talking if self.heads.get(g) == "gumbel"]
+        if not groups:
+            raise ConfigError(
+                f"algo.signalling={self.cfg.signalling}: this env has no message group with a "
+                "Gumbel head (speaker-listener's speaker with algo.action_head=gumbel); "
+                "allowed 0 here"
+            )
+        return groups
 
     def _transition_keys(self) -> list:
         keys: list = []

@@ -107,31 +107,54 @@ class GumbelMessageHead(nn.Module):
 
 
 class GumbelSoftmaxHead(nn.Module):
-    """Map ``[..., K]`` logits to a relaxed one-hot p over the K action dims, emitted as
-    ``2p − 1`` in [-1, 1] (the house action range; the env's ``[-1, 1] → [0, 1]`` rescaling
-    hands mpe2 / VMAS p itself, as openai/maddpg hands its env the soft sample).
+    """Map ``[..., K]`` logits to a one-hot p over the K action dims, emitted as ``2p − 1`` in
+    [-1, 1] (the house action range; the env's ``[-1, 1] → [0, 1]`` rescaling hands mpe2 / VMAS
+    p itself, as openai/maddpg hands its env the soft sample).
 
     Exploring (collection, the actor update, MADDPG's targets: ``ExplorationType.RANDOM``), p
-    is a fresh Gumbel-softmax sample at temperature ``tau``, differentiable in the logits (no
-    straight-through: what the env, the buffer and the critic see is this soft sample). Under
-    ``DETERMINISTIC`` p is ``softmax(logits / tau)`` (``deterministic="softmax"``; its argmax
-    is the categorical's mode) or still a sample (``"sample"``: openai/maddpg, which has no
-    deterministic mode, evaluates this way).
+    is a fresh Gumbel-softmax sample at temperature ``tau``, differentiable in the logits. With
+    ``hard=False`` what the env, the buffer and the critic see is this soft sample (openai/
+    maddpg); with ``hard=True`` it is the sample's argmax one-hot, differentiated straight-through
+    (hard forward, the soft sample's gradient). Under ``DETERMINISTIC`` p is the mode
+    (``deterministic="softmax"``: ``softmax(logits / tau)``, or its argmax one-hot when hard) or
+    still a sample (``"sample"``: openai/maddpg, which has no deterministic mode, evaluates this
+    way). ``target``: MADDPG's target actor acts at s′ with a fresh sample (``"sample"``,
+    openai/maddpg's ``target_act``) or with the mode (``"mode"``).
     """
 
-    #: MADDPG's target actions at s′ are samples too (openai/maddpg's ``target_act``).
-    target_exploration = ExplorationType.RANDOM
-
-    def __init__(self, tau: float = 1.0, deterministic: str = "softmax"):
+    def __init__(
+        self,
+        tau: float = 1.0,
+        deterministic: str = "softmax",
+        hard: bool = False,
+        target: str = "sample",
+    ):
         super().__init__()
-        self.tau, self.deterministic = tau, deterministic
+        self.tau, self.deterministic, self.hard, self.target = tau, deterministic, hard, target
 
     def forward(self, logits: torch.Tensor) -> torch.Tensor:
         if _deterministic() and self.deterministic == "softmax":
-            p = torch.softmax(logits / self.tau, dim=-1)
-        else:
-            p = gumbel_softmax(logits, self.tau)
-        return 2.0 * p - 1.0
+            return 2.0 * self._mode(logits) - 1.0
+        return 2.0 * self._sample(logits) - 1.0
+
+    def target_action(self, logits: torch.Tensor) -> torch.Tensor:
+        """MADDPG's target action at s′ (``MADDPGLoss``): a sample or the mode (``target``)."""
+        return 2.0 * (self._sample(logits) if self.target == "sample" else self._mode(logits)) - 1.0
+
+    def _sample(self, logits: torch.Tensor) -> torch.Tensor:
+        p = gumbel_softmax(logits, self.tau)
+        if not self.hard:
+            return p
+        hard = _one_hot(p)
+        return hard + p - p.detach() if torch.is_grad_enabled() else hard
+
+    def _mode(self, logits: torch.Tensor) -> torch.Tensor:
+        return _one_hot(logits) if self.hard else torch.softmax(logits / self.tau, dim=-1)
+
+
+def _one_hot(scores: torch.Tensor) -> torch.Tensor:
+    """The argmax of ``scores`` over the last dim as a one-hot of their dtype."""
+    return torch.zeros_like(scores).scatter_(-1, scores.argmax(-1, keepdim=True), 1.0)
 
 
 class _Tanh(nn.Module):

@@ -61,12 +61,27 @@ class MADDPGConfig(AlgoConfig):
     # actor heads: "tanh" (continuous, OU exploration) or "gumbel" (the action a relaxed one-hot
     # over its dims, explored by Gumbel-softmax samples, which the env and the critic get: the
     # discrete actions of Lowe et al.) for the groups in action_head_groups (None: all; the
-    # others keep tanh); a Gumbel head acts deterministically with softmax(logits / tau)
-    # ("softmax") or keeps sampling ("sample", as openai/maddpg evaluates)
+    # others keep tanh); a Gumbel head acts deterministically with its mode ("softmax":
+    # softmax(logits / tau), the argmax one-hot when gumbel_hard) or keeps sampling ("sample",
+    # as openai/maddpg evaluates)
     action_head: str = param("tanh", choices=("tanh", "gumbel"))
     action_head_groups: list[str] | None = None
     gumbel_eval: str = param("softmax", choices=("softmax", "sample"))
     gumbel_tau: float = param(1.0, 0.0, low_open=True)  # Gumbel-softmax temperature (both uses)
+    # the one-hot a Gumbel head hands the env, the buffer and the critic: the soft sample itself
+    # (false, openai/maddpg) or its argmax one-hot, differentiated straight-through (true)
+    gumbel_hard: bool = False
+    gumbel_hard_groups: list[str] | None = (
+        None  # the Gumbel groups gumbel_hard applies to (None: all)
+    )
+    # MADDPG's target actions at s' from a Gumbel head: a fresh sample ("sample", openai/maddpg)
+    # or the head's deterministic action ("mode": softmax, or the argmax one-hot when hard)
+    gumbel_target: str = param("sample", choices=("sample", "mode"))
+    # positive signalling (Eccles et al. 2019): a bonus of this weight on the mutual information
+    # between a message group's observation and its word, H(mean p) - mean H(p) over the batch
+    # (p = softmax(logits / gumbel_tau)), for the env's message groups with a Gumbel head: it
+    # keeps a speaker from saying one word for every goal before anyone listens
+    signalling: float = param(0.0, 0.0)
     # the networks' matrix products in float32 ("none") or bfloat16 ("bf16", AMX on recent x86
     # CPUs): faster updates of wide networks, losses within ~0.5% of float32 (docs/training.md)
     autocast: str | None = param(None, choices=("none", "bf16"))
@@ -74,22 +89,35 @@ class MADDPGConfig(AlgoConfig):
     def check(self, prefix: str = "algo.") -> None:
         """Hidden widths: a non-empty list; head groups: a non-empty list or null."""
         _check_widths(self, prefix)
-        if self.action_head_groups == []:
-            raise ConfigError(
-                f"{prefix}action_head_groups=[]: a non-empty list of group names, or null (all)"
-            )
+        for name in ("action_head_groups", "gumbel_hard_groups"):
+            if getattr(self, name) == []:
+                raise ConfigError(
+                    f"{prefix}{name}=[]: a non-empty list of group names, or null (all)"
+                )
 
     def heads(self, groups: list[str], prefix: str = "algo.") -> dict[str, str]:
         """The actor head of each of the env's ``groups``: ``action_head`` for the groups in
         ``action_head_groups`` (all if null), ``"tanh"`` for the others."""
-        chosen = groups if self.action_head_groups is None else self.action_head_groups
+        chosen = self._groups("action_head_groups", groups, prefix)
+        return {g: self.action_head if g in chosen else "tanh" for g in groups}
+
+    def hard(self, groups: list[str], prefix: str = "algo.") -> dict[str, bool]:
+        """Per group whether a Gumbel head of it hands out one-hots: ``gumbel_hard`` for the
+        groups in ``gumbel_hard_groups`` (all if null)."""
+        chosen = self._groups("gumbel_hard_groups", groups, prefix)
+        return {g: self.gumbel_hard and g in chosen for g in groups}
+
+    def _groups(self, name: str, groups: list[str], prefix: str) -> list[str]:
+        """The groups a group-list field names (null: all), each checked to be one of ``groups``."""
+        chosen = getattr(self, name)
+        chosen = groups if chosen is None else chosen
         unknown = [g for g in chosen if g not in groups]
         if unknown:
             raise ConfigError(
-                f"{prefix}action_head_groups={list(chosen)!r}: {unknown[0]!r} is not a group of "
+                f"{prefix}{name}={list(chosen)!r}: {unknown[0]!r} is not a group of "
                 f"this scenario, choose from {', '.join(groups)}"
             )
-        return {g: self.action_head if g in chosen else "tanh" for g in groups}
+        return list(chosen)
 
     def check_resolved(self, prefix: str = "algo.") -> None:
         """After the scenario's defaults: every field they fill must have a value."""

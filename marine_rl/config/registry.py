@@ -147,7 +147,7 @@ register_scenario(
 )  # fmt: skip
 register_scenario(
     Scenario("mpe_speaker_listener", MPESpeakerListenerConfig,
-             "marine_rl.envs.libs.mpe:MPESerialEnv", None, 500_000, 32,
+             "marine_rl.envs.libs.mpe:MPEBatchEnv", None, 500_000, 32,
              algos=("maddpg", "iddpg", "mappo", "ippo"))
 )  # fmt: skip
 register_scenario(

@@ -66,6 +66,39 @@ def test_head_samples_when_exploring_and_is_deterministic_softmax_otherwise():
     assert torch.equal(d1, d2) and not torch.equal(s1, s2)  # "sample": openai evaluates so
 
 
+def test_hard_head_emits_one_hots_differentiated_straight_through():
+    torch.manual_seed(0)
+    logits = torch.randn(4000, 1, 5, requires_grad=True)
+    head = GumbelSoftmaxHead(tau=1.0, deterministic="softmax", hard=True)
+    with set_exploration_type(ExplorationType.RANDOM):
+        a = head(logits)
+    p = (a + 1) / 2
+    one_hot = (p == p.max(-1, keepdim=True).values).float()
+    torch.testing.assert_close(p, one_hot, atol=1e-6, rtol=0)  # one-hots (to rounding)
+    # the one-hot is the Gumbel-max sample: a draw from Categorical(softmax(logits))
+    freq = one_hot[:, 0].mean(0)
+    expected = torch.softmax(logits, -1)[:, 0].mean(0).detach()
+    assert torch.all((freq - expected).abs() < 4 * (expected * (1 - expected) / 4000).sqrt())
+    (p * torch.arange(5.0)).sum().backward()  # the soft sample's gradient reaches the logits
+    assert logits.grad.abs().sum() > 0
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        assert torch.equal(((head(logits) + 1) / 2).sum(-1), torch.ones(4000, 1))
+    with set_exploration_type(ExplorationType.DETERMINISTIC):  # the mode: the argmax one-hot
+        mode = (head(logits) + 1) / 2
+    assert torch.equal(mode.argmax(-1), logits.argmax(-1))
+    assert torch.equal(mode.sum(-1), torch.ones(4000, 1))
+
+
+def test_target_action_is_a_sample_or_the_mode():
+    logits = torch.randn(64, 1, 3)
+    for hard in (False, True):
+        sample = GumbelSoftmaxHead(hard=hard, target="sample")
+        mode = GumbelSoftmaxHead(hard=hard, target="mode")
+        assert not torch.equal(sample.target_action(logits), sample.target_action(logits))
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            torch.testing.assert_close(mode.target_action(logits), mode(logits))
+
+
 def test_action_head_fields_name_the_field_and_the_allowed_values():
     cfg = MADDPGConfig()
     assert cfg.heads(["speaker", "listener"]) == {"speaker": "tanh", "listener": "tanh"}
@@ -81,6 +114,8 @@ def test_action_head_fields_name_the_field_and_the_allowed_values():
         validate(MADDPGConfig(action_head_groups=[]), "algo.")
     with pytest.raises(ConfigError, match=r"algo.grad_clip_mode='norm'.*global, tensor"):
         validate(MADDPGConfig(grad_clip_mode="norm"), "algo.")
+    with pytest.raises(ConfigError, match=r"algo.gumbel_target='argmax'.*sample, mode"):
+        validate(MADDPGConfig(gumbel_target="argmax"), "algo.")
 
 
 def test_gumbel_groups_explore_by_sampling_and_the_env_gets_the_soft_sample():
@@ -173,3 +208,49 @@ def test_reference_preset_composes_the_openai_hyperparameters():
     assert run.experiment.frames == 60_000 * 25
     algo, _ = _algo(**{k: v for k, v in vars(a).items() if k != "name"})
     assert not algo.noise and algo.heads == {"speaker": "gumbel", "listener": "gumbel"}
+    assert (a.gumbel_hard, a.gumbel_eval, a.gumbel_target) == (False, "sample", "sample")
+
+
+def test_onehot_preset_is_the_reference_with_one_hot_actions():
+    base = ["+scenario=mpe_speaker_listener", "scenario.listener_action=mpe"]
+    reference = compose_run([*base, "+algo=maddpg_reference"]).algo
+    onehot = compose_run([*base, "+algo=maddpg_onehot"]).algo
+    changed = {k for k, v in vars(onehot).items() if getattr(reference, k) != v}
+    assert changed == {"gumbel_hard", "gumbel_eval"}
+    assert (onehot.gumbel_hard, onehot.gumbel_eval) == (True, "softmax")
+    algo, env = _algo(**{k: v for k, v in vars(onehot).items() if k != "name"})
+    torch.manual_seed(0)
+    td = env.rollout(3, algo.explore_policy, break_when_any_done=False)
+    for g in ("speaker", "listener"):  # the env, and so the buffer, gets one-hots
+        p = (td.get((g, "action")) + 1) / 2
+        torch.testing.assert_close(p, (p > 0.5).float(), atol=1e-6, rtol=0)
+
+
+def test_signalling_information_is_the_batch_mutual_information():
+    from marine_rl.algos.losses import signalling_information
+
+    words = torch.eye(3).repeat(50, 1).unsqueeze(1) * 40.0  # a word per goal, near one-hot
+    torch.testing.assert_close(signalling_information(words), torch.tensor(math.log(3)))
+    one_word = torch.tensor([40.0, 0.0, 0.0]).expand(150, 1, 3)  # the same word for all
+    assert abs(float(signalling_information(one_word))) < 1e-6
+    assert abs(float(signalling_information(torch.zeros(150, 1, 3)))) < 1e-6  # uniform blur
+
+
+def test_signalling_bonus_enters_the_speaker_actor_loss_only():
+    batch_env = make_env(MPE, num_envs=4, seed=0)
+    torch.manual_seed(0)
+    batch = batch_env.rollout(8, break_when_any_done=False).reshape(-1)
+    algo, _ = _algo(action_head="gumbel", signalling=0.5)
+    assert algo.loss.signalling == {"speaker": 0.5}
+    torch.manual_seed(3)
+    out = algo.loss(batch)
+    algo.loss.signalling = {}
+    torch.manual_seed(3)
+    plain = algo.loss(batch)
+    assert "signalling_speaker" in out.keys() and "signalling_listener" not in out.keys()
+    bonus = out["signalling_speaker"]
+    assert 0 <= float(bonus) <= math.log(3) + 1e-6
+    torch.testing.assert_close(out["loss_actor_speaker"], plain["loss_actor_speaker"] - 0.5 * bonus)
+    torch.testing.assert_close(out["loss_actor_listener"], plain["loss_actor_listener"])
+    with pytest.raises(ConfigError, match=r"algo.signalling=0.5: .*allowed 0 here"):
+        _algo(scenario={"name": "mpe_speaker_listener"}, signalling=0.5)  # a tanh speaker

@@ -35,9 +35,9 @@ def test_config_resolves_the_scenario_defaults(scenario):
     cfg = _cfg(scenario)
     assert isinstance(cfg, MADDPGConfig) and cfg.name == "maddpg"
     # every None is filled but the anneal length (None: 60% of the run's frames) and the
-    # groups of action_head (None: all)
+    # groups of action_head and of gumbel_hard (None: all)
     unset = [k for k, v in vars(cfg).items() if v is None]
-    assert unset == ["noise_anneal_frames", "action_head_groups"]
+    assert unset == ["noise_anneal_frames", "action_head_groups", "gumbel_hard_groups"]
     expected = {
         "navigation": ([64, 64, 64], [64, 64], 2e-3, 1e-2, 1024, 0.5, 1e-3),
         "collision": ([256, 256], [128, 128], 5e-4, 1e-3, 512, 0.3, 0.0),

@@ -2,8 +2,9 @@
 
 ``+scenario=mpe_speaker_listener`` trains our algorithms on the MPE cooperative-communication task
 of the MADDPG paper (Lowe et al. 2017, ≈ 84% target reach for MADDPG), so our MADDPG can be checked
-against published numbers. The env is mpe2's parallel env with continuous actions, wrapped in
-TorchRL's ``PettingZooWrapper`` and batched with a ``SerialEnv``:
+against published numbers. The env (:class:`MPEBatchEnv`) steps ``num_envs`` mpe2 parallel envs
+as one TorchRL env, with the specs, keys and values of TorchRL's ``PettingZooWrapper`` in a
+``SerialEnv`` at a fraction of its time per step:
 
 - groups ``speaker`` (1 agent; observation 3 = goal colour; action 3 = the message) and
   ``listener`` (1 agent; observation 11 = own velocity, the three landmarks' relative positions
@@ -21,26 +22,27 @@ TorchRL's ``PettingZooWrapper`` and batched with a ``SerialEnv``:
   episodes are truncated after ``max_cycles`` steps and never terminate;
 - a root ``"state"`` (mpe2's ``state()``: both observations, 14 values) for MAPPO's critics;
 - dones: per group ``(g, "done"|"terminated"|"truncated")`` ``[n_g, 1]`` plus the root ones
-  ``[1]`` that MADDPG's replay buffer and MAPPO's GAE read; ``RewardSum`` resets on the root
-  ``_reset`` (PettingZooWrapper only resets whole episodes);
-- ``env.base_env`` (the :class:`MPESerialEnv`) exposes ``max_steps`` (= ``max_cycles``),
+  ``[1]`` that MADDPG's replay buffer and MAPPO's GAE read; a partial reset (root ``_reset``)
+  draws new episodes for the envs being reset only;
+- ``env.base_env`` (the :class:`MPEBatchEnv`) exposes ``max_steps`` (= ``max_cycles``),
   ``reach_distance`` and ``rng``: the numpy generators of the mpe2 envs (``get_state`` /
   ``set_state``), which the training checkpoint stores so a resumed run draws the same episodes.
 
 Success ("target reach") is a final listener–goal distance below ``reach_distance``, the distance
-being sqrt(−reward) at the last step (:meth:`MPESerialEnv.episode_metrics`).
+being sqrt(−reward) at the last step (:meth:`MPEBatchEnv.episode_metrics`).
 """
 
 from __future__ import annotations
 
-import warnings
 from functools import partial
 
+import numpy as np
 import torch
 from mpe2 import simple_speaker_listener_v4
-from tensordict import TensorDictBase
-from torchrl.data import Bounded, Composite
-from torchrl.envs import ActionScaling, PettingZooWrapper, SerialEnv, Transform
+from tensordict import TensorDict, TensorDictBase
+from torchrl._utils import seed_generator  # what EnvBase.set_seed chains
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import ActionScaling, EnvBase, Transform
 
 from marine_rl.config.scenario import MPESpeakerListenerConfig
 from marine_rl.config.schema import validate
@@ -57,30 +59,6 @@ def mpe_distance(td: TensorDictBase) -> torch.Tensor:
     """Listener–goal distance after each step of a speaker–listener rollout: sqrt(−r) [...]."""
     reward = td.get(("next", team_reward_group(td), "reward"))[..., 0, 0]
     return reward.neg().clamp_min(0.0).sqrt()
-
-
-class _MPEWrapper(PettingZooWrapper):
-    """``PettingZooWrapper`` with two shortcuts that change no data, only time per step.
-
-    - no action masks: skip the deep copies of the observation / info dicts that
-      ``_update_action_mask`` makes to strip them (and its slow ``self.agents`` look-up);
-    - continuous actions: hand the action tensors to the env as arrays without the spec's checks
-      (the ``ActionScaling`` transform and the exploration modules keep them in bounds; mpe2's
-      ``ClipOutOfBoundsWrapper`` still clips).
-    """
-
-    def _update_action_mask(self, td, observation_dict, info_dict):
-        if not any(self.has_action_mask.values()):
-            return observation_dict, info_dict
-        return super()._update_action_mask(td, observation_dict, info_dict)
-
-    def _step_parallel(self, tensordict):
-        actions = {}
-        for group, agents in self.group_map.items():
-            values = tensordict.get((group, "action")).detach().cpu().numpy()
-            for index, agent in enumerate(agents):
-                actions[agent] = values[index]
-        return self._env.step(actions)
 
 
 class PlanarMoveAction(Transform):
@@ -160,38 +138,36 @@ class ArgmaxAction(Transform):
         return next_tensordict
 
 
-def _make_wrapper(max_cycles: int, discrete_actions: bool = False) -> PettingZooWrapper:
-    pz_env = simple_speaker_listener_v4.parallel_env(
+AGENTS = {"speaker": "speaker_0", "listener": "listener_0"}  # group → its one mpe2 agent
+OBS_DIMS = {"speaker": 3, "listener": 11}
+ACTION_DIMS = {"speaker": 3, "listener": 5}
+
+
+def make_mpe2_env(max_cycles: int, discrete_actions: bool = False):
+    """One mpe2 ``simple_speaker_listener_v4`` parallel env that never renders."""
+    env = simple_speaker_listener_v4.parallel_env(
         max_cycles=max_cycles, continuous_actions=not discrete_actions
     )
     # We never render: drop the 700×700 pygame surface every mpe2 env allocates (≈ 2 MB each,
     # 2 GB for a 1000-episode evaluation). With it gone, ``close()`` also skips ``pygame.quit()``.
-    pz_env.unwrapped.screen = None
-    with warnings.catch_warnings():  # "PettingZoo in TorchRL is tested using version == 1.24.3"
-        warnings.filterwarnings("ignore", message="PettingZoo in TorchRL is tested")
-        return _MPEWrapper(pz_env, return_state=True)  # root "state" for MAPPO's critics
+    env.unwrapped.screen = None
+    return env
 
 
 class _NumpyGenerators:
-    """``get_state`` / ``set_state`` over the numpy generators (``np_random``) of the mpe2 envs
-    in a ``SerialEnv``: what draws their episodes (landmarks, start positions, goal)."""
+    """``get_state`` / ``set_state`` over the numpy generators (``np_random``) of mpe2 envs:
+    what draws their episodes (landmarks, start positions, goal)."""
 
-    def __init__(self, batched: SerialEnv):
-        self._batched = batched
-
-    def _raw_envs(self) -> list:
-        if self._batched.is_closed:
-            self._batched.start()
-        return [env._env.unwrapped for env in self._batched._envs]
+    def __init__(self, envs: list):
+        self._raws = [env.unwrapped for env in envs]
 
     def get_state(self) -> list[dict]:
-        return [dict(raw.np_random.bit_generator.state) for raw in self._raw_envs()]
+        return [dict(raw.np_random.bit_generator.state) for raw in self._raws]
 
     def set_state(self, states: list[dict]) -> None:
-        raws = self._raw_envs()
-        if len(states) != len(raws):
-            raise ValueError(f"{len(states)} generator states for {len(raws)} envs")
-        for raw, state in zip(raws, states, strict=True):
+        if len(states) != len(self._raws):
+            raise ValueError(f"{len(states)} generator states for {len(self._raws)} envs")
+        for raw, state in zip(self._raws, states, strict=True):
             raw.np_random.bit_generator.state = state
 
 
@@ -225,11 +201,21 @@ class SpeakerListenerMetrics:
         }
 
 
-class MPESerialEnv(SpeakerListenerMetrics, SerialEnv):
-    """``num_envs`` mpe2 speaker–listener envs in one process, with the attributes the training
-    loop reads from ``env.base_env`` (``max_steps``, ``reach_distance``, ``rng``,
-    ``categorical_groups``) and the scenario hooks of :func:`marine_rl.envs.make_env` and the
-    evaluation."""
+class MPEBatchEnv(SpeakerListenerMetrics, EnvBase):
+    """``num_envs`` mpe2 speaker–listener envs as one TorchRL env of batch ``[num_envs]``.
+
+    Each mpe2 env steps through its own parallel API (mpe2 is numpy, one env at a time); the
+    batch is gathered into preallocated arrays and handed out as tensors, without the per-env
+    TensorDicts, spec encodings and worker bookkeeping of ``SerialEnv(PettingZooWrapper)``.
+    Specs, keys, values and seeding are those of TorchRL's ``PettingZooWrapper(env,
+    return_state=True)`` in a ``SerialEnv`` (``tests/envs/libs/test_mpe.py`` compares the two
+    step by step): env i is seeded with the i-th seed of TorchRL's ``seed_generator`` chain, and
+    a (partial) reset draws new episodes only for the envs being reset.
+
+    Exposes what the training loop reads from ``env.base_env``: ``max_steps`` (=
+    ``max_cycles``), ``reach_distance``, ``rng`` (the envs' numpy generators, ``get_state`` /
+    ``set_state``: the training checkpoint stores them) and ``categorical_groups``.
+    """
 
     def __init__(
         self,
@@ -240,18 +226,54 @@ class MPESerialEnv(SpeakerListenerMetrics, SerialEnv):
         device: str | torch.device = "cpu",
         discrete_actions: bool = False,
     ):
-        super().__init__(
-            num_envs, partial(_make_wrapper, max_cycles, discrete_actions), device=device
-        )
+        super().__init__(batch_size=(num_envs,), device=device)
         self.max_steps = int(max_cycles)
         self.reach_distance = float(reach_distance)
         self.listener_action = listener_action
         self.discrete_actions = discrete_actions
+        self._envs = [make_mpe2_env(max_cycles, discrete_actions) for _ in range(num_envs)]
+        self._obs = {g: np.zeros((num_envs, 1, d), np.float32) for g, d in OBS_DIMS.items()}
+        self._make_specs(num_envs)
+
+    def _make_specs(self, num_envs: int) -> None:
+        b = (num_envs, 1)
+        self.observation_spec = Composite(
+            {
+                **{
+                    g: Composite(observation=Unbounded((*b, d), device=self.device), shape=b)
+                    for g, d in OBS_DIMS.items()
+                },
+                "state": Unbounded((num_envs, sum(OBS_DIMS.values())), device=self.device),
+            },
+            shape=(num_envs,),
+        )
+        if self.discrete_actions:
+            action = {g: Categorical(k, b, device=self.device) for g, k in ACTION_DIMS.items()}
+        else:
+            action = {
+                g: Bounded(0.0, 1.0, (*b, k), device=self.device) for g, k in ACTION_DIMS.items()
+            }
+        self.action_spec = Composite(
+            {g: Composite(action=a, shape=b) for g, a in action.items()}, shape=(num_envs,)
+        )
+        self.reward_spec = Composite(
+            {g: Composite(reward=Unbounded((*b, 1), device=self.device), shape=b) for g in GROUPS},
+            shape=(num_envs,),
+        )
+        flags = ("done", "terminated", "truncated")
+        flag = partial(Categorical, 2, dtype=torch.bool, device=self.device)
+        self.done_spec = Composite(
+            {
+                **{k: flag((num_envs, 1)) for k in flags},
+                **{g: Composite({k: flag((*b, 1)) for k in flags}, shape=b) for g in GROUPS},
+            },
+            shape=(num_envs,),
+        )
 
     @classmethod
     def from_config(
         cls, cfg: MPESpeakerListenerConfig, *, num_envs: int = 1, device="cpu", **_
-    ) -> MPESerialEnv:
+    ) -> MPEBatchEnv:
         """The batched env of a validated scenario config. The ship envs' other options
         (``binary_messages``, ``dtype``, ``seed``) do not apply: mpe2 has no channel, its own
         dtype and numpy seeding (``set_seed``)."""
@@ -265,15 +287,89 @@ class MPESerialEnv(SpeakerListenerMetrics, SerialEnv):
             cfg.discrete_actions,
         )
 
+    def _set_seed(self, seed: int | None) -> None:
+        """Env i reset with the i-th seed of TorchRL's chain (``SerialEnv.set_seed``)."""
+        for i, env in enumerate(self._envs):
+            self._store(i, env.reset(seed=seed)[0])
+            if seed is not None:
+                seed = seed_generator(seed)
+
+    def _store(self, i: int, observations: dict) -> None:
+        for g, agent in AGENTS.items():
+            self._obs[g][i, 0] = observations[agent]
+
+    def _observations(self) -> dict:
+        obs = {g: torch.from_numpy(o.copy()).to(self.device) for g, o in self._obs.items()}
+        state = torch.cat([obs[g][:, 0] for g in GROUPS], dim=-1)  # mpe2's state()
+        return {**{(g, "observation"): o for g, o in obs.items()}, "state": state}
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        reset = None if tensordict is None else tensordict.get("_reset", None)
+        if reset is None:
+            which = list(range(self.batch_size[0]))
+        else:
+            which = reset.reshape(-1).nonzero()[:, 0].tolist()
+        for i in which:  # mpe2 resets one env at a time
+            self._store(i, self._envs[i].reset()[0])
+        out = self._observations()
+        flag = torch.zeros(*self.batch_size, 1, dtype=torch.bool, device=self.device)
+        for k in ("done", "terminated", "truncated"):
+            out[k] = flag
+            for g in GROUPS:
+                out[(g, k)] = flag.unsqueeze(-1)
+        return self._tensordict(out)
+
+    def _tensordict(self, out: dict) -> TensorDict:
+        """``out`` as a root TensorDict ``[num_envs]``, each group's entries nested
+        ``[num_envs, 1]``."""
+        groups = {
+            g: TensorDict(
+                {k[1]: v for k, v in out.items() if isinstance(k, tuple) and k[0] == g},
+                batch_size=(*self.batch_size, 1),
+            )
+            for g in GROUPS
+        }
+        root = {k: v for k, v in out.items() if not isinstance(k, tuple)}
+        return TensorDict({**root, **groups}, batch_size=self.batch_size, device=self.device)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        actions = {g: tensordict.get((g, "action")).detach().cpu().numpy() for g in GROUPS}
+        n = self.batch_size[0]
+        reward = np.zeros(n, np.float32)
+        terminated = np.zeros((n, len(GROUPS)), bool)
+        truncated = np.zeros((n, len(GROUPS)), bool)
+        for i, env in enumerate(self._envs):
+            obs, rew, term, trunc, _ = env.step({AGENTS[g]: actions[g][i, 0] for g in GROUPS})
+            self._store(i, obs)
+            reward[i] = rew[AGENTS["listener"]]  # the team reward, the same for both agents
+            terminated[i] = [term[AGENTS[g]] for g in GROUPS]
+            truncated[i] = [trunc[AGENTS[g]] for g in GROUPS]
+        out = self._observations()
+        reward_t = torch.from_numpy(reward).to(self.device).view(n, 1, 1)
+        term_t = torch.from_numpy(terminated).to(self.device)
+        trunc_t = torch.from_numpy(truncated).to(self.device)
+        for j, g in enumerate(GROUPS):
+            out[(g, "reward")] = reward_t.clone()
+            out[(g, "terminated")] = term_t[:, j].view(n, 1, 1)
+            out[(g, "truncated")] = trunc_t[:, j].view(n, 1, 1)
+            out[(g, "done")] = (term_t[:, j] | trunc_t[:, j]).view(n, 1, 1)
+        out["terminated"] = term_t.any(-1, keepdim=True)
+        out["truncated"] = trunc_t.any(-1, keepdim=True)
+        out["done"] = out["terminated"] | out["truncated"]
+        return self._tensordict(out)
+
     @property
     def rng(self) -> _NumpyGenerators:
-        return _NumpyGenerators(self)
+        return _NumpyGenerators(self._envs)
 
     @property
     def categorical_groups(self) -> tuple[str, ...]:
         """The groups whose action is a choice among its values (a Gumbel head's one-hot): the
         speaker's 3 words, and the listener's 5 moves unless it acts with (x, y)."""
         return GROUPS if self.listener_action == "mpe" else ("speaker",)
+
+    #: the groups whose action is a message (``algo.signalling``)
+    message_groups = ("speaker",)
 
     @property
     def reward_keys(self) -> list:
@@ -290,11 +386,17 @@ class MPESerialEnv(SpeakerListenerMetrics, SerialEnv):
             actions.append(ActionScaling(in_keys_inv=[("listener", "action")]))
         return actions
 
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        for env in self._envs:
+            env.close()
+        super().close(raise_if_closed=raise_if_closed)
+
 
 __all__ = [
     "ArgmaxAction",
-    "MPESerialEnv",
+    "MPEBatchEnv",
     "PlanarMoveAction",
     "SpeakerListenerMetrics",
+    "make_mpe2_env",
     "mpe_distance",
 ]

@@ -215,6 +215,9 @@ class VmasSpeakerListenerEnv(SpeakerListenerMetrics, VmasEnv):
         """The groups whose action is a choice among its values (a Gumbel head's one-hot)."""
         return GROUPS if self.listener_action == "mpe" else ("speaker",)
 
+    #: the groups whose action is a message (``algo.signalling``)
+    message_groups = ("speaker",)
+
     @property
     def reward_keys(self) -> list:
         return [(g, "reward") for g in GROUPS]

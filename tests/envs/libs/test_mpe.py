@@ -1,6 +1,8 @@
-"""MPE speaker–listener via TorchRL's PettingZooWrapper: specs, seeding, metric, training."""
+"""MPE speaker–listener (mpe2 as a TorchRL env): specs and data against TorchRL's
+PettingZooWrapper, seeding, metric, training."""
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -8,12 +10,13 @@ import torch
 
 pytest.importorskip("mpe2")
 
+from torchrl.envs import PettingZooWrapper, SerialEnv
 from torchrl.envs.utils import check_env_specs
 
 from marine_rl.config.run import build_run_config
 from marine_rl.config.scenario import MPESpeakerListenerConfig
 from marine_rl.envs import make_env
-from marine_rl.envs.libs.mpe import LANDMARK_SIZE, LISTENER_SIZE, MPESerialEnv
+from marine_rl.envs.libs.mpe import LANDMARK_SIZE, LISTENER_SIZE, MPEBatchEnv, make_mpe2_env
 from marine_rl.errors import ConfigError
 from marine_rl.experiment import train
 from marine_rl.experiment.checkpoint import load_checkpoint
@@ -44,7 +47,7 @@ def test_batched_env_specs_groups_and_dones():
     assert MPESpeakerListenerConfig().reach_distance == pytest.approx(DEFAULT_REACH_DISTANCE)
     env = make_mpe_env(num_envs=4, seed=0)
     check_env_specs(env)
-    assert isinstance(env.base_env, MPESerialEnv)
+    assert isinstance(env.base_env, MPEBatchEnv)
     assert env.batch_size == (4,)
     assert env.base_env.max_steps == 25
     assert env.base_env.reach_distance == pytest.approx(DEFAULT_REACH_DISTANCE)
@@ -85,7 +88,7 @@ def test_listener_action_reaches_mpe2_as_its_force(mode, action, force):
     td.set(("speaker", "action"), torch.zeros(1, 1, 3))
     td.set(("listener", "action"), torch.tensor([[action]]))
     env.step(td)
-    listener = env.base_env._envs[0]._env.unwrapped.world.agents[1]
+    listener = env.base_env._envs[0].unwrapped.world.agents[1]
     np.testing.assert_allclose(listener.action.u, force, rtol=1e-5)  # mpe2's accel 5 × (x, y)
 
 
@@ -94,11 +97,69 @@ def test_reward_is_minus_squared_listener_goal_distance():
     td = _fixed_policy(2)(env.reset())
     td = env.step(td)
     for i, sub in enumerate(env.base_env._envs):
-        world = sub._env.unwrapped.world
+        world = sub.unwrapped.world
         speaker, listener = world.agents
         gap = np.linalg.norm(listener.state.p_pos - speaker.goal_b.state.p_pos)
         reward = float(td.get(("next", "listener", "reward"))[i, 0, 0])
         assert np.sqrt(-reward) == pytest.approx(gap, rel=1e-5)
+
+
+def _torchrl_reference(num_envs: int, discrete: bool) -> SerialEnv:
+    """TorchRL's own mpe2 path: ``PettingZooWrapper`` envs in a ``SerialEnv``."""
+
+    def make():
+        with warnings.catch_warnings():  # "PettingZoo in TorchRL is tested using version …"
+            warnings.simplefilter("ignore")
+            return PettingZooWrapper(make_mpe2_env(25, discrete), return_state=True)
+
+    return SerialEnv(num_envs, make)
+
+
+@pytest.mark.parametrize("discrete", [False, True])
+def test_batch_env_matches_torchrl_pettingzoo_wrapper(discrete):
+    """Specs and every step's data (with the auto-resets after 25 steps) are those of TorchRL's
+    ``SerialEnv(PettingZooWrapper)`` under the same seed and actions."""
+    ours, ref = MPEBatchEnv(3, discrete_actions=discrete), _torchrl_reference(3, discrete)
+    assert ours.full_observation_spec == ref.full_observation_spec
+    assert ours.full_action_spec == ref.full_action_spec
+    assert ours.full_reward_spec == ref.full_reward_spec
+    assert ours.full_done_spec == ref.full_done_spec
+    actions = torch.Generator().manual_seed(0)
+
+    def policy(td):
+        for g in ("speaker", "listener"):
+            spec = ours.full_action_spec[g, "action"]
+            if discrete:
+                td.set((g, "action"), torch.randint(spec.n, spec.shape, generator=actions))
+            else:
+                td.set((g, "action"), torch.rand(spec.shape, generator=actions))
+        return td
+
+    rollouts = []
+    for env in (ours, ref):
+        env.set_seed(11)
+        actions.manual_seed(0)
+        rollouts.append(env.rollout(60, policy, break_when_any_done=False))
+    a, b = rollouts
+    assert set(a.keys(True, True)) == set(b.keys(True, True))
+    for key in b.keys(True, True):
+        torch.testing.assert_close(a[key], b[key], rtol=0, atol=0, msg=str(key))
+    assert a["next", "done"].sum() == 2 * 3  # both episode ends (steps 25 and 50) were reset
+
+
+def test_partial_reset_draws_new_episodes_for_the_envs_reset_only():
+    env = MPEBatchEnv(3)
+    env.set_seed(0)
+    td = env.reset()
+    before = td["listener", "observation"].clone()
+    td["_reset"] = torch.tensor([[True], [False], [True]])  # as a collector asks
+    positions = [e.unwrapped.world.agents[1].state.p_pos.copy() for e in env._envs]
+    after = env.reset(td)["listener", "observation"]
+    moved = [not np.array_equal(e.unwrapped.world.agents[1].state.p_pos, p)
+             for e, p in zip(env._envs, positions, strict=True)]  # fmt: skip
+    assert moved == [True, False, True]  # mpe2 itself reset envs 0 and 2 only
+    assert torch.equal(after[1], before[1])
+    assert not torch.equal(after[0], before[0]) and not torch.equal(after[2], before[2])
 
 
 def test_seed_reproducible_and_rng_state_round_trip():
@@ -234,7 +295,7 @@ def test_soft_one_hot_reaches_mpe2_as_its_move_and_word(discrete):
     # from rest: velocity = accel 5 x u (1, 0) x dt 0.1; the message heard one-hot
     torch.testing.assert_close(listener_obs[:2], torch.tensor([0.5, 0.0]))
     torch.testing.assert_close(listener_obs[8:], word)
-    raw = env.base_env._envs[0]._env.unwrapped
+    raw = env.base_env._envs[0].unwrapped
     assert raw.continuous_actions is not discrete
 
 
