@@ -29,8 +29,15 @@ PAPER = {
     "x8_travel_saving": 0.13,
     "x9_threshold_m": 23.7,
 }
-#: Lowe et al. 2017 (MADDPG) on simple_speaker_listener, and openai/maddpg's training defaults
-LOWE = {"reach": 0.84, "final_distance": 0.133, "episodes": 60_000, "steps": 25}
+#: Lowe et al. 2017 on simple_speaker_listener (MADDPG; their DDPG), openai/maddpg's budget
+LOWE = {
+    "reach": 0.84,
+    "final_distance": 0.133,
+    "ddpg_reach": 0.32,
+    "ddpg_final_distance": 0.456,
+    "episodes": 60_000,
+    "steps": 25,
+}
 #: our goals past the paper (RESULTS.md, Goals past the paper), and the tests' significance level
 GOALS = {
     "navigation": 0.95,
@@ -43,7 +50,6 @@ GOALS = {
 #: measured numbers with no results file behind them (from docs/training.md); give them one
 UNSOURCED = {
     "x1_frozen_seed2": 0.10,  # navigation seed 2 without the logit penalty
-    "x12_collapse_frames": 50_000,  # mpe_speaker_listener on the navigation defaults
 }
 #: the collision scenario's default goal distance beyond P [m] (scenario.goal_distance)
 GOAL_DISTANCE_M = 30.0

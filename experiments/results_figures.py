@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from results_data import FIGURES, PAPER, RESULTS, read
+from results_data import FIGURES, LOWE, PAPER, RESULTS, read
 
 from marine_rl.analysis.plots import grouped_bars, learning_curves, rates_vs_level
 
 ENCOUNTERS = ("head_on", "crossing", "overtaking")
-#: the paper's final success per run name, drawn as dashed lines on the learning curves
+#: the paper's final success per run name, drawn as dashed lines on the learning curves (X12:
+#: Lowe et al.'s MADDPG and DDPG)
 PAPER_FINAL = {
     "X1": {"maddpg": PAPER["x1_maddpg"], "maddpg_blocked": PAPER["x1_blocked"]},
     "X6": {"maddpg": PAPER["x6_maddpg"]},
+    "X12": {"maddpg_onehot": LOWE["reach"], "maddpg_onehot_iddpg": LOWE["ddpg_reach"]},
 }
 
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 from collections import defaultdict
 from collections.abc import Callable
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 from results_data import (
     GOALS,
-    LOWE,
     MIN_BIN_EPISODES,
     TRAIN_SPEED,
     by_name,
@@ -30,6 +30,8 @@ from results_tables import blocked_welch, rudder, sweep, travel, x5_welch
 PORT_DEG = -5.0
 #: the training-time evaluation success whose first crossing X11 compares across fleet sizes
 REACH = 0.5
+#: the evaluation success whose first crossing the issue asks of the VMAS twin (X12)
+TWIN_REACH = 0.8
 
 
 def _runs(exp: str) -> list[dict]:
@@ -259,14 +261,58 @@ def x11() -> SimpleNamespace:
     )
 
 
+def _reached(runs: list[dict], level: float) -> str:
+    """When the runs' training-time evaluations first reach ``level``: frames, per seed."""
+    frames = [next((f for f, s in r["curve"] if s >= level), None) for r in runs]
+    return ", ".join("not reached" if f is None else f"{f / 1e3:.0f}k frames" for f in frames)
+
+
+def _is_code(words_by_goal: list[list[int]]) -> bool:
+    """Whether a speaker said one word per goal, a different one for each, in every step."""
+    said = [[w for w, n in enumerate(row) if n] for row in words_by_goal]
+    return all(len(w) == 1 for w in said) and len({w[0] for w in said}) == len(said)
+
+
 def x12() -> SimpleNamespace:
+    """Ours (one-hot MADDPG), the reference preset and the earlier continuous runs on mpe2;
+    the twin's one-hot runs; the diagnosis (what the speakers say, the oracles' ceilings)."""
     runs = _runs("X12")
-    fs = [r["final"] for r in runs]
+
+    def group(name: str) -> SimpleNamespace:
+        fs = finals(runs, name)
+        curves = [r["curve"] for r in runs if r["name"] == name]
+        return SimpleNamespace(
+            seeds=len(fs),
+            frames=fs[0]["frames"],
+            success=mean(fs, "success_rate"),
+            distance=mean(fs, "final_distance_mean"),
+            rates=", ".join(pct(f["success_rate"]) for f in fs),
+            peak=max(s for c in curves for _, s in c),
+        )
+
+    twin_runs = read("X12_vmas")["runs"]
+    twin = {name: finals(twin_runs, name) for name in ("maddpg_onehot", "mappo")}
+    diagnosis = read("X12_diagnosis")
+    coded: dict[str, list[bool]] = defaultdict(list)  # per run name, per seed
+    for d in diagnosis["runs"]:
+        coded[Path(d["policy"]).name.rsplit("_s", 1)[0]].append(_is_code(d["words_by_goal"]))
     return SimpleNamespace(
-        frames=fs[0]["frames"],
-        seeds=len(fs),
-        success=mean(fs, "success_rate"),
-        distance=mean(fs, "final_distance_mean"),
-        peak=max(s for r in runs for _, s in r["curve"]),
-        share=fs[0]["frames"] / (LOWE["episodes"] * LOWE["steps"]),
+        onehot=group("maddpg_onehot"),
+        signalling=group("maddpg_onehot_signalling"),
+        reference=group("maddpg_reference"),
+        mappo=group("mappo"),
+        continuous=group("maddpg_lr5e-4"),
+        twin={
+            name: SimpleNamespace(
+                seeds=len(fs),
+                success=mean(fs, "success_rate"),
+                distance=mean(fs, "final_distance_mean"),
+                to_80=_reached([r for r in twin_runs if r["name"] == name], TWIN_REACH),
+            )
+            for name, fs in twin.items()
+        },
+        coded={name: sum(seeds) for name, seeds in coded.items()},
+        coded_of={name: len(seeds) for name, seeds in coded.items()},
+        oracle_one_hot=SimpleNamespace(**diagnosis["oracle_one_hot"]),
+        oracle_fractional=SimpleNamespace(**diagnosis["oracle_fractional"]),
     )

@@ -20,13 +20,21 @@ from marine_rl.envs.episodes import episode_reward_key, first_episode_end
 def evaluate_policy(
     env, policy, seed: int
 ) -> tuple[dict[str, Any], dict[str, torch.Tensor], TensorDictBase]:
-    """Run ``policy`` deterministically for one episode per env of ``env`` (seeded ``seed``).
+    """Run ``policy`` deterministically for one episode per env of ``env`` (seeded ``seed``,
+    the env and torch's generator for a policy that samples).
 
     Returns (summary JSON dict, per-episode tensors, the rollout ``[E, T]``).
     """
     env.set_seed(seed)
     base = env.base_env
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
+    # a policy that samples as it evaluates (a Gumbel head with gumbel_eval=sample) draws from
+    # torch's global generator: seeded here, in a fork that leaves the caller's stream as it was
+    devices = [torch.cuda.current_device()] if torch.cuda.is_available() else []
+    with (
+        torch.random.fork_rng(devices=devices),
+        set_exploration_type(ExplorationType.DETERMINISTIC),
+    ):
+        torch.manual_seed(seed)
         rollout = env.rollout(
             base.max_steps, policy, break_when_any_done=False, break_when_all_done=True
         )

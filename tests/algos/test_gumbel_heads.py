@@ -254,3 +254,17 @@ def test_signalling_bonus_enters_the_speaker_actor_loss_only():
     torch.testing.assert_close(out["loss_actor_listener"], plain["loss_actor_listener"])
     with pytest.raises(ConfigError, match=r"algo.signalling=0.5: .*allowed 0 here"):
         _algo(scenario={"name": "mpe_speaker_listener"}, signalling=0.5)  # a tanh speaker
+
+
+def test_sampled_evaluation_is_seeded_and_leaves_the_global_stream_alone():
+    from marine_rl.experiment.evaluation import evaluate_policy
+
+    algo, env = _algo(action_head="gumbel", gumbel_eval="sample", num_envs=8)
+    torch.manual_seed(5)
+    before = torch.get_rng_state()
+    a, _, ra = evaluate_policy(env, algo.policy, 3)
+    assert torch.equal(torch.get_rng_state(), before)  # the caller's stream is untouched
+    b, _, rb = evaluate_policy(env, algo.policy, 3)
+    assert a == b and torch.equal(ra["speaker", "action"], rb["speaker", "action"])
+    _, _, rc = evaluate_policy(env, algo.policy, 4)
+    assert not torch.equal(ra["speaker", "action"], rc["speaker", "action"])
