@@ -171,12 +171,27 @@ class _NumpyGenerators:
             raw.np_random.bit_generator.state = state
 
 
-class SpeakerListenerMetrics:
-    """Target reach of a speaker–listener env (mpe2's here, VMAS's twin in
-    :mod:`marine_rl.envs.libs.vmas`): the ``episode_metrics`` / ``summarize`` hooks of
-    :func:`marine_rl.envs.make_env` and the evaluation, with the env's ``reach_distance``."""
+class SpeakerListenerTask:
+    """What a speaker–listener env (mpe2's here, VMAS's twin in :mod:`marine_rl.envs.libs.vmas`)
+    tells the training loop and the evaluation beyond TorchRL's specs: its groups' reward keys,
+    which groups act by categorical choice or send messages, and target reach (the
+    ``episode_metrics`` / ``summarize`` hooks of :func:`marine_rl.envs.make_env`, with the env's
+    ``reach_distance``)."""
 
     reach_distance: float
+    listener_action: str
+    #: the groups whose action is a message (``algo.signalling``)
+    message_groups = ("speaker",)
+
+    @property
+    def categorical_groups(self) -> tuple[str, ...]:
+        """The groups whose action is a choice among its values (a Gumbel head's one-hot): the
+        speaker's 3 words, and the listener's 5 moves unless it acts with (x, y)."""
+        return GROUPS if self.listener_action == "mpe" else ("speaker",)
+
+    @property
+    def reward_keys(self) -> list:
+        return [(g, "reward") for g in GROUPS]
 
     def episode_metrics(self, rollout: TensorDictBase) -> dict[str, torch.Tensor]:
         """Steps, final listener–goal distance and target reach of each env's first episode."""
@@ -201,7 +216,7 @@ class SpeakerListenerMetrics:
         }
 
 
-class MPEBatchEnv(SpeakerListenerMetrics, EnvBase):
+class MPEBatchEnv(SpeakerListenerTask, EnvBase):
     """``num_envs`` mpe2 speaker–listener envs as one TorchRL env of batch ``[num_envs]``.
 
     Each mpe2 env steps through its own parallel API (mpe2 is numpy, one env at a time); the
@@ -362,19 +377,6 @@ class MPEBatchEnv(SpeakerListenerMetrics, EnvBase):
     def rng(self) -> _NumpyGenerators:
         return _NumpyGenerators(self._envs)
 
-    @property
-    def categorical_groups(self) -> tuple[str, ...]:
-        """The groups whose action is a choice among its values (a Gumbel head's one-hot): the
-        speaker's 3 words, and the listener's 5 moves unless it acts with (x, y)."""
-        return GROUPS if self.listener_action == "mpe" else ("speaker",)
-
-    #: the groups whose action is a message (``algo.signalling``)
-    message_groups = ("speaker",)
-
-    @property
-    def reward_keys(self) -> list:
-        return [(g, "reward") for g in GROUPS]
-
     def extra_transforms(self) -> list[Transform]:
         """The actions mapped from our actors' [-1, 1] to mpe2's (rescaled, or their argmax)."""
         if self.discrete_actions:
@@ -396,7 +398,7 @@ __all__ = [
     "ArgmaxAction",
     "MPEBatchEnv",
     "PlanarMoveAction",
-    "SpeakerListenerMetrics",
+    "SpeakerListenerTask",
     "make_mpe2_env",
     "mpe_distance",
 ]

@@ -40,7 +40,7 @@ from marine_rl.envs.libs.mpe import (
     GROUPS,
     LANDMARK_SIZE,
     LISTENER_SIZE,
-    SpeakerListenerMetrics,
+    SpeakerListenerTask,
 )
 
 #: Landmark colours of mpe2's ``simple_speaker_listener`` (red, green, blue): the speaker's
@@ -164,11 +164,11 @@ def _resized(action_spec, key, size: int):
     return action_spec
 
 
-class VmasSpeakerListenerEnv(SpeakerListenerMetrics, VmasEnv):
+class VmasSpeakerListenerEnv(SpeakerListenerTask, VmasEnv):
     """``num_envs`` speaker–listener envs on VMAS (:class:`SpeakerListenerScenario`), with the
     attributes the training loop reads from ``env.base_env`` (``max_steps``,
-    ``reach_distance``, ``rng``, ``categorical_groups``) and the metric hooks of
-    :class:`~marine_rl.envs.libs.mpe.SpeakerListenerMetrics`."""
+    ``reach_distance``, ``rng``) and the task hooks of
+    :class:`~marine_rl.envs.libs.mpe.SpeakerListenerTask`."""
 
     def __init__(
         self,
@@ -209,18 +209,6 @@ class VmasSpeakerListenerEnv(SpeakerListenerMetrics, VmasEnv):
             self._env.scenario.generator.seed()
         else:
             self._env.scenario.generator.manual_seed(seed)
-
-    @property
-    def categorical_groups(self) -> tuple[str, ...]:
-        """The groups whose action is a choice among its values (a Gumbel head's one-hot)."""
-        return GROUPS if self.listener_action == "mpe" else ("speaker",)
-
-    #: the groups whose action is a message (``algo.signalling``)
-    message_groups = ("speaker",)
-
-    @property
-    def reward_keys(self) -> list:
-        return [(g, "reward") for g in GROUPS]
 
     def extra_transforms(self) -> list[Transform]:
         """Our actions to VMAS's, the episode's truncation and the root ``"state"``."""
