@@ -2,16 +2,21 @@
 
     python -m marine_rl.evaluate <run dir | model | checkpoint> [episodes=N] [seed=S]
                                  [+channel=<name>] [channel.<field>=<value>] [tag=T]
-                                 [save_trajectories=true] [render=true] [output_dir=DIR]
+                                 [scenario.<field>=<value>] [save_trajectories=true]
+                                 [render=true] [output_dir=DIR]
 
 A Hydra app (``conf/evaluate.yaml``; ``--help``, ``-m`` sweeps such as
 ``-m +channel=bsc channel.p_e=0,0.1,0.2``). It runs the deterministic policy for N episodes (one
 per env, each env's first episode) and prints one JSON object on its last line: success rate
 with its 95% Wilson interval, steps to goal, and for collision the collision rate, COLREGs
 compliance and per-encounter success. ``+channel=…`` evaluates under another channel than the
-one trained with; ``channel.<field>=…`` alone changes a field of the trained one. The JSON is
-written to ``<output_dir>/eval_<tag>.json`` and, in marl-eval's format,
-``eval_<tag>_marl_eval.json``.
+one trained with; ``channel.<field>=…`` alone changes a field of the trained one;
+``scenario.<field>=…`` changes a field of the trained scenario (e.g. ``scenario.n_ships=4``).
+With ``scenario.file=<name|yaml>`` (collision) it scores the file's cases instead
+(:mod:`marine_rl.experiment.cases`; ``episodes_per_case=K``): the per-case table on stdout, then
+the JSON with ``cases`` and ``cases_passed``; ``render=true`` draws every case in one figure.
+The JSON is written to ``<output_dir>/eval_<tag>.json`` and, in marl-eval's format,
+``eval_<tag>_marl_eval.json`` (not for a scenario file).
 """
 
 from __future__ import annotations
@@ -57,25 +62,28 @@ def command_line(argv: list[str]) -> list[str]:
     target, options = rest[0], rest[1:]
     new_channel = any(a.startswith("+channel=") for a in options)
     options = ["+" + a if a.startswith("channel.") and not new_channel else a for a in options]
+    options = ["+" + a if a.startswith("scenario.") else a for a in options]
     return normalize_overrides([*flags, f"target={target}", *options], "output_dir", EvaluateConfig)
 
 
-def resolve(raw: dict[str, Any]) -> tuple[EvaluateConfig, dict[str, Any] | None]:
-    """The validated options and the channel override to apply (None: the trained channel)."""
+def resolve(raw: dict[str, Any]) -> tuple[EvaluateConfig, dict[str, Any] | None, dict[str, Any]]:
+    """The validated options, the channel override to apply (None: the trained channel) and
+    the changes to the trained scenario's fields."""
     channel = raw.pop("channel", None)
+    scenario = raw.pop("scenario", None) or {}
     options = from_mapping(EvaluateConfig, raw, "")
     find_model(options.target)
-    return options, channel
+    return options, channel, dict(scenario)
 
 
 def _task(cfg: DictConfig) -> float | None:
     from marine_rl.experiment.evaluate_run import evaluate_run  # torch: once the options are good
 
-    options, channel = resolve(OmegaConf.to_container(cfg, resolve=True))
+    options, channel, scenario = resolve(OmegaConf.to_container(cfg, resolve=True))
     out = Path(options.output_dir or HydraConfig.get().runtime.output_dir)
     try:
         check_output_dir("output_dir", out)
-        summary = evaluate_run(options, channel, out)
+        summary = evaluate_run(options, channel, out, scenario)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         discard_if_empty(out)

@@ -28,3 +28,40 @@ def test_pretrained_policy_loads_and_scores(model, tmp_path, capsys, monkeypatch
     assert (out / "eval_test_marl_eval.json").is_file()
     assert printed["episodes"] == 100 and printed["seed"] == 777
     assert printed["success_rate"] >= expected - 0.15
+
+
+def test_a_two_ship_policy_on_the_imazu_file(tmp_path, capsys, monkeypatch):
+    """``scenario.file=imazu``: the per-case table, then the JSON with every case (the 3- and
+    4-ship cases skipped for a two-ship policy), and the cases' figure."""
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "imazu"
+    args = ["collision_maddpg", "scenario.file=imazu", "render=true", f"output_dir={out}"]
+    assert evaluate_main(args) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(lines[-1])
+    assert summary == json.loads((out / "eval_imazu.json").read_text())
+    assert [r["case"] for r in summary["cases"]] == [str(i) for i in range(1, 23)]
+    evaluated = [r for r in summary["cases"] if "skipped" not in r]
+    assert [r["case"] for r in evaluated] == ["1", "2", "3", "4"]
+    assert summary["cases_evaluated"] == 4 and summary["cases_total"] == 22
+    assert summary["cases_passed"] == sum(r["passed"] for r in evaluated)
+    for row in evaluated:  # a case passes only with its closest approach outside 2 L
+        assert row["passed"] <= (row["closest_approach_L"] >= summary["safe_distance_L"])
+        assert row["episodes"] == 1 and row["path_overhead"] > 0
+    assert any(line.split()[:1] == ["3"] for line in lines)  # the table precedes the JSON
+    assert (out / "cases_imazu.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    ("option", "needle"),
+    [
+        ("scenario.name=navigation", "scenario.name='navigation'"),
+        ("scenario.safe_distance=-1", "scenario.safe_distance=-1"),
+        ("scenario.file=no_such_file", "scenario.file='no_such_file'"),
+    ],
+)
+def test_bad_scenario_changes_fail_in_one_line(option, needle, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert evaluate_main(["collision_maddpg", option, f"output_dir={tmp_path / 'x'}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and len(err.splitlines()) == 1

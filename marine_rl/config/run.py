@@ -189,3 +189,5 @@ class EvaluateConfig:
     save_trajectories: bool = False  # the rollout as trajectories_<tag>.pt
     render: bool = False  # a top view of the first episode as episode_<tag>.png
     channel: Any = None  # another channel than the one trained with (+channel=…)
+    scenario: Any = None  # changes to the trained scenario's fields (scenario.<field>=…)
+    episodes_per_case: int = param(1, 1)  # with scenario.file: episodes of each case

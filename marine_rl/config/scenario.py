@@ -148,6 +148,30 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     r_collision: float = param(10.0, 0.0)
     collision_distance: float | None = param(None, 0.0, low_open=True)  # m; None: L
     end_on_collision: bool = True
+    # the ship domain [ship lengths] of the safety metrics and of r_safe
+    safe_distance: float = param(2.0, 0.0)
+    # penalty per step on a ship inside the safe distance of another, × the depth (1 - d / d_safe)
+    r_safe: float = param(0.0, 0.0)
+    # observation frame: earth (the paper: heading and position in the earth frame) or ego
+    # (everything relative to the own ship: unchanged by a rotation or translation of the scene)
+    frame: str = param("earth", choices=("earth", "ego"))
+    # AIS/radar-like sensing of the sensing_k nearest ships within sensing_range [m], beside the
+    # messages (marine_rl.maritime.sensing); none: the paper's blind ships
+    sensing: str = param("none", choices=("none", "ais"))
+    sensing_k: int = param(3, 1)
+    sensing_range: float = param(200.0, 0.0, low_open=True)
+    sensing_position_noise: float = param(0.0, 0.0)  # m, standard deviation
+    sensing_course_noise_deg: float = param(0.0, 0.0, 90.0)  # standard deviation
+    sensing_dropout: float = param(0.0, 0.0, 1.0, high_open=True)  # P(a ship in range is missed)
+    # explicit scenarios (marine_rl.maritime.scenario_file): a shipped name (conf/scenarios/) or
+    # a YAML path; None: the sampler only
+    file: str | None = None
+    # share of the episodes drawn from the file, the rest from the sampler; 1: env b always
+    # plays case b mod C (evaluation); below 1: a case drawn at random per episode
+    file_fraction: float = param(1.0, 0.0, 1.0)
+    # the roles of every ship but the first: file (as written), learned, hold (hold course and
+    # stay silent)
+    file_targets: str = param("file", choices=("file", "learned", "hold"))
 
     def check(self, prefix: str = "scenario.") -> None:
         ShipScenarioConfig.check(self, prefix)

@@ -8,12 +8,14 @@ from typing import Any
 
 import torch
 
-from marine_rl.config.run import EvaluateConfig
+from marine_rl.config.run import EvaluateConfig, build_run_config, upgrade_saved
+from marine_rl.errors import ConfigError
+from marine_rl.experiment.cases import cases_table, evaluate_cases
 from marine_rl.experiment.checkpoint import load_checkpoint
 from marine_rl.experiment.evaluation import evaluate_policy, marl_eval_json
 from marine_rl.experiment.policy import policy_from_checkpoint
 from marine_rl.resources import find_model
-from marine_rl.viz import plot_episode
+from marine_rl.viz import plot_cases, plot_episode
 
 
 def _with_channel(config: dict[str, Any], channel: dict[str, Any] | None) -> dict[str, Any]:
@@ -27,14 +29,53 @@ def _with_channel(config: dict[str, Any], channel: dict[str, Any] | None) -> dic
     return {**config, "channel": channel}
 
 
-def evaluate_run(options: EvaluateConfig, channel: dict[str, Any] | None, out: Path) -> dict:
-    """Score the target on ``options.episodes`` episodes; write the JSON files (and the
-    trajectories and a rendered episode when asked) to ``out``; return the summary."""
+def _with_scenario(config: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    """The run config with ``changes`` to its scenario's fields (``scenario.<field>=…``)."""
+    if not changes:
+        return config
+    if "name" in changes and changes["name"] != config["scenario"]["name"]:
+        raise ConfigError(
+            f"scenario.name={changes['name']!r}: allowed {config['scenario']['name']!r} (the "
+            "scenario the policy was trained on; change its fields instead)"
+        )
+    return {**config, "scenario": {**config["scenario"], **changes}}
+
+
+def _evaluate_file(options, ckpt, config, seed: int, out: Path) -> dict:
+    """The per-case evaluation on ``config``'s scenario file: table on stdout, JSON (and the
+    cases' figure when asked) in ``out``."""
+    run = build_run_config(upgrade_saved(config))  # the changes are valid before anything runs
+    summary, episodes = evaluate_cases(ckpt, config, options.episodes_per_case, seed)
+    summary.update(
+        safe_distance_L=run.scenario.safe_distance,
+        algo=run.algo.name,
+        seed=seed,
+        checkpoint_frames=ckpt["frames"],
+    )
+    print(cases_table(summary))
+    tag = options.tag or Path(str(summary["scenario_file"])).stem
+    (out / f"eval_{tag}.json").write_text(json.dumps(summary, indent=2))
+    if options.render and episodes:
+        plot_cases(episodes, summary["cases"], path=out / f"cases_{tag}.png")
+    return summary
+
+
+def evaluate_run(
+    options: EvaluateConfig,
+    channel: dict[str, Any] | None,
+    out: Path,
+    scenario: dict[str, Any] | None = None,
+) -> dict:
+    """Score the target on ``options.episodes`` episodes (or, with ``scenario.file``, on the
+    file's cases); write the JSON files (and the trajectories and a rendered episode when
+    asked) to ``out``; return the summary."""
     ckpt = load_checkpoint(find_model(options.target))
-    config = _with_channel(ckpt["config"], channel)
+    config = _with_scenario(_with_channel(ckpt["config"], channel), scenario or {})
     seed = options.seed
     if seed is None:
         seed = config["experiment"]["eval_seed"] + config["seed"] + 1
+    if config["scenario"].get("file") is not None:
+        return _evaluate_file(options, ckpt, config, seed, out)
     policy, env, run = policy_from_checkpoint(ckpt, options.episodes, seed, config)
     summary, per_episode, rollout = evaluate_policy(env, policy, seed)
     channel_name = run.channel.name if run.channel is not None else "none"

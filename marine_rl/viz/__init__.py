@@ -15,6 +15,7 @@ from marine_rl.viz.figures import (
     animate_episode,
     draw_closest_approach,
     draw_episode,
+    plot_cases,
     plot_episode,
     render_rgb,
 )
@@ -31,6 +32,7 @@ __all__ = [
     "episode_arrays",
     "episode_from_env",
     "hull_outline",
+    "plot_cases",
     "plot_episode",
     "render_rgb",
 ]

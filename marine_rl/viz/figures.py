@@ -339,3 +339,50 @@ def animate_episode(
         writer = animation.PillowWriter(fps=fps)
     anim.save(str(path), writer=writer, dpi=dpi)
     return path
+
+
+def plot_cases(
+    episodes: dict[str, tuple[TensorDictBase, int]],
+    rows: list[dict[str, Any]],
+    path: str | Path | None = None,
+    params: ShipParams | str = "usv7",
+    *,
+    columns: int = 6,
+    panel: float = 2.6,
+    dpi: int = 110,
+) -> Figure:
+    """One panel per case of a scenario-file evaluation (:mod:`marine_rl.experiment.cases`):
+    the tracks of the case's first episode, titled with the case, whether it passed and its
+    closest approach. ``episodes``: case → (rollout, env index); ``rows``: the summary's
+    ``cases`` (skipped cases get an empty panel). Saves a PNG to ``path`` when given."""
+    count = len(rows)
+    lines = math.ceil(count / columns)
+    fig = new_figure(panel * lines, dpi, aspect=columns / lines)
+    for k, row in enumerate(rows):
+        ax = fig.add_subplot(lines, columns, k + 1)
+        if row["case"] not in episodes:
+            ax.set_axis_off()
+            ax.set_title(f"{row['case']}: skipped", fontsize=8)
+            continue
+        rollout, env_index = episodes[row["case"]]
+        ep = episode_arrays(rollout, params=params, env_index=env_index)
+        draw_background(ax, ep)
+        for i in range(ep.n_ships):
+            track = ep.position[:, i]
+            ax.plot(track[:, 1], track[:, 0], color=ship_color(i), lw=1.0)
+            ax.plot(track[0, 1], track[0, 0], "o", mfc="white", mec=ship_color(i), ms=3)
+        for i in range(ep.n_ships):
+            draw_ship(ax, ep, len(track) - 1, i, alpha=0.9, arrow_seconds=0.0)
+        style_axes(ax, ep)
+        ax.tick_params(labelsize=6)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+        verdict = "passed" if row["passed"] else "failed"
+        ax.set_title(
+            f"{row['case']}: {verdict}, {row['closest_approach_L']:.1f} L",
+            fontsize=8,
+            color="black" if row["passed"] else "firebrick",
+        )
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+    return fig
