@@ -47,7 +47,8 @@ def test_a_two_ship_policy_on_the_imazu_file(tmp_path, capsys, monkeypatch):
     assert summary["cases_passed"] == sum(r["passed"] for r in evaluated)
     for row in evaluated:  # a case passes only with its closest approach outside 2 L
         assert row["passed"] <= (row["closest_approach_L"] >= summary["safe_distance_L"])
-        assert row["episodes"] == 1 and row["path_overhead"] > 0
+        assert row["episodes"] == 1
+        assert row["path_overhead"] is None or row["path_overhead"] > 0
     assert any(line.split()[:1] == ["3"] for line in lines)  # the table precedes the JSON
     assert (out / "cases_imazu.png").stat().st_size > 10_000
 

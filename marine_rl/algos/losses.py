@@ -19,7 +19,10 @@ updates them.
 The forward reads each tensor of the batch once and runs the networks' linear layers on plain
 tensors with those parameters (no per-call module swaps or TensorDict copies); the actors'
 output heads are the modules themselves. Centralised critics share one input per state, built
-once for every group.
+once for every group. Fleet networks (:mod:`marine_rl.algos.fleet`, set encoders rather than
+MLPs) run as modules under their functional parameters (``TensorDict.to_module``). Where a
+group's networks read ``(g, "present")`` (a mix of fleet sizes), its losses average over the
+present agents only.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import LossModule
 
+from marine_rl.algos.fleet import FleetCritic
 from marine_rl.algos.networks import JointCritic
 
 Layers = list[tuple[torch.Tensor, torch.Tensor]]
@@ -83,6 +87,14 @@ def signalling_information(logits: torch.Tensor) -> torch.Tensor:
     return (marginal - conditional).mean()
 
 
+def _mean(x: torch.Tensor, weight: torch.Tensor | None) -> torch.Tensor:
+    """The mean of ``x [B, n, d]``, over the agents of ``weight [B, n, 1]`` (1 present, 0 not)
+    where given."""
+    if weight is None:
+        return x.mean()
+    return (x * weight).sum() / (weight.sum() * x.shape[-1]).clamp(min=1.0)
+
+
 class MADDPGLoss(LossModule):
     """Deterministic policy-gradient losses for every group; outputs ``loss_actor_<g>``,
     ``loss_value_<g>`` and diagnostics ``q_<g>``, ``target_<g>`` (and ``signalling_<g>``).
@@ -125,6 +137,8 @@ class MADDPGLoss(LossModule):
             g: critics[g].module.n_agents if isinstance(critics[g].module, JointCritic) else None
             for g in self.groups
         }
+        # fleet networks run as modules (``_run``), the others on their linear layers
+        self._fleet = {g: isinstance(critics[g].module, FleetCritic) for g in self.groups}
         self._layers: dict[str, Layers] | None = None
 
     def _module(self, kind: str, group: str) -> TensorDictModuleBase:
@@ -142,7 +156,7 @@ class MADDPGLoss(LossModule):
         linear layers: the loss's own parameter tensors, gathered once."""
         if self._layers is None:
             layers = {}
-            for g in self.groups:
+            for g in (g for g in self.groups if not self._fleet[g]):
                 for kind in ("actor", "critic"):
                     for target in (False, True):
                         name = f"{'target_' if target else ''}{kind}_{g}"
@@ -152,22 +166,41 @@ class MADDPGLoss(LossModule):
             self._layers = layers
         return self._layers
 
+    def _run(self, name: str, inputs: list[torch.Tensor]) -> torch.Tensor:
+        """A fleet network by name (``actor_<g>``, ``target_critic_<g>``, ``critic_<g>_detached``,
+        as :meth:`layers`) on ``inputs``, under its functional parameters."""
+        base = name.removesuffix("_detached")
+        kind, g = base.removeprefix("target_").split("_", 1)
+        params = self._params(kind, g, base.startswith("target_"))
+        if base != name:
+            params = params.detach()
+        module = self._module(kind, g)
+        net = module.module[0].module if kind == "actor" else module.module
+        with params.to_module(module):
+            return net(*inputs)
+
     def _act(
-        self, g: str, values: Mapping, layers: Layers, target: bool = False
+        self, g: str, values: Mapping, name: str, target: bool = False
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """(pre-squash outputs, action) of group ``g``'s actor ``[B, n_g, ·]``; ``target``:
-        the action of a target actor at s′ (a Gumbel-softmax head's ``target_action``, else
-        the head under the loss's exploration type)."""
-        x = torch.cat([values[k] for k in self._actor_keys[g]], dim=-1)
-        unshared = layers[0][0].dim() == 3
-        logits = mlp_forward(x.transpose(0, -2) if unshared else x, layers)
-        logits = (logits.transpose(0, -2) if unshared else logits).float()
+        """(pre-squash outputs, action) of group ``g``'s actor ``name`` (as :meth:`layers`)
+        ``[B, n_g, ·]``; ``target``: the action of a target actor at s′ (a Gumbel-softmax
+        head's ``target_action``, else the head under the loss's exploration type)."""
+        if self._fleet[g]:
+            logits = self._run(name, [values[k] for k in self._actor_keys[g]]).float()
+        else:
+            layers = self.layers()[name]
+            x = torch.cat([values[k] for k in self._actor_keys[g]], dim=-1)
+            unshared = layers[0][0].dim() == 3
+            logits = mlp_forward(x.transpose(0, -2) if unshared else x, layers)
+            logits = (logits.transpose(0, -2) if unshared else logits).float()
         head = self._heads[g]
         if target and hasattr(head, "target_action"):
             return logits, head.target_action(logits)
         return logits, head(logits)
 
-    def _critic_input(self, g: str, values: Mapping) -> torch.Tensor:
+    def _critic_input(self, g: str, values: Mapping) -> torch.Tensor | list[torch.Tensor]:
+        if self._fleet[g]:  # the module takes its inputs one by one
+            return [values[k] for k in self._critic_keys[g]]
         if self._joint[g]:  # JointCritic: every group's inputs, flattened over agents
             return torch.cat([values[k].flatten(-2) for k in self._critic_keys[g]], dim=-1)
         return torch.cat([values[k] for k in self._critic_keys[g]], dim=-1)
@@ -182,16 +215,17 @@ class MADDPGLoss(LossModule):
             inputs[g] = joint if self._joint[g] else self._critic_input(g, values)
         return inputs
 
-    def _q(self, g: str, x: torch.Tensor, layers: Layers) -> torch.Tensor:
-        """Q_g ``[B, n_g, 1]`` from the critic input ``x``."""
-        q = mlp_forward(x, layers).float()
+    def _q(self, g: str, x: torch.Tensor | list[torch.Tensor], name: str) -> torch.Tensor:
+        """Q_g ``[B, n_g, 1]`` of critic ``name`` (as :meth:`layers`) from its input ``x``."""
+        if self._fleet[g]:
+            return self._run(name, x).float()
+        q = mlp_forward(x, self.layers()[name]).float()
         if self._joint[g]:  # one team value, expanded over the group's agents
             q = q.unsqueeze(-2)
             return q.expand(*q.shape[:-2], self._joint[g], 1)
         return q
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
-        layers = self.layers()
         keys = {k for g in self.groups for k in self._actor_keys[g] + self._critic_keys[g]}
         now = {k: tensordict.get(k) for k in keys}
         nxt = {k: tensordict.get(("next", *k)) for k in keys if k[-1] != "action"}
@@ -204,20 +238,21 @@ class MADDPGLoss(LossModule):
         with cast:
             with torch.no_grad():
                 for h in self.groups:
-                    target_actor = layers[f"target_actor_{h}"]
-                    nxt[(h, "action")] = self._act(h, nxt, target_actor, target=True)[1]
+                    nxt[(h, "action")] = self._act(h, nxt, f"target_actor_{h}", target=True)[1]
                 not_term = 1.0 - tensordict.get(("next", "terminated")).to(
                     torch.get_default_dtype()
                 )
                 x_next = self._critic_inputs(nxt)
             x_now = self._critic_inputs(now)
             for g in self.groups:
+                present = now.get((g, "present"))  # [B, n] where fleet sizes mix
+                weight = None if present is None else present.unsqueeze(-1).float()
                 reward = tensordict.get(("next", g, "reward"))
                 with torch.no_grad():
-                    q_next = self._q(g, x_next[g], layers[f"target_critic_{g}"])
+                    q_next = self._q(g, x_next[g], f"target_critic_{g}")
                     y = reward + self.gamma * not_term.unsqueeze(-1) * q_next
-                q = self._q(g, x_now[g], layers[f"critic_{g}"])
-                out[f"loss_value_{g}"] = (q - y).pow(2).mean()
+                q = self._q(g, x_now[g], f"critic_{g}")
+                out[f"loss_value_{g}"] = _mean((q - y).pow(2), weight)
                 out[f"q_{g}"] = q.detach().mean()
                 out[f"target_{g}"] = y.mean()
 
@@ -225,14 +260,14 @@ class MADDPGLoss(LossModule):
                 # update needs the stochastic (Gumbel-softmax) path, or a binary message head's
                 # argmax cuts the gradient to its bits
                 with set_exploration_type(ExplorationType.RANDOM):
-                    logits, action = self._act(g, now, layers[f"actor_{g}"])
+                    logits, action = self._act(g, now, f"actor_{g}")
                 x_pi = self._critic_input(g, {**now, (g, "action"): action})
-                q_pi = self._q(g, x_pi, layers[f"critic_{g}_detached"])
-                loss = -q_pi.mean()
+                q_pi = self._q(g, x_pi, f"critic_{g}_detached")
+                loss = -_mean(q_pi, weight)
                 if self.action_penalty:
-                    loss = loss + self.action_penalty * action.pow(2).mean()
+                    loss = loss + self.action_penalty * _mean(action.pow(2), weight)
                 if self.logit_penalty:  # pre-squash, as Lowe et al.: keeps tanh out of saturation
-                    loss = loss + self.logit_penalty * logits.pow(2).mean()
+                    loss = loss + self.logit_penalty * _mean(logits.pow(2), weight)
                 if g in self.signalling:
                     information = signalling_information(logits / self._heads[g].tau)
                     out[f"signalling_{g}"] = information.detach()

@@ -19,8 +19,9 @@ from torchrl.data import LazyTensorStorage, RandomSampler, TensorDictReplayBuffe
 from torchrl.modules import OrnsteinUhlenbeckProcessModule
 from torchrl.objectives import SoftUpdate
 
+from marine_rl.algos.fleet import FleetLayout, make_fleet_actor, make_fleet_critic
 from marine_rl.algos.losses import AUTOCAST, MADDPGLoss
-from marine_rl.algos.networks import group_dims, make_actor, make_critic
+from marine_rl.algos.networks import action_head, group_dims, make_actor, make_critic
 from marine_rl.config.algo import MADDPGConfig
 from marine_rl.errors import ConfigError
 
@@ -120,6 +121,28 @@ class MADDPG:
                     "this channel (algo.bit_exploration drives them); leave it out of "
                     "algo.action_head_groups"
                 )
+            bit_options = {
+                "tau": cfg.gumbel_tau,
+                "sample": cfg.bit_exploration == "gumbel",
+                "straight_through": cfg.bit_gradient == "straight_through",
+            }
+            gumbel_options = {
+                "tau": cfg.gumbel_tau,
+                "deterministic": cfg.gumbel_eval,
+                "hard": hard[g],
+                "target": cfg.gumbel_target,
+            }
+            if cfg.fleet:
+                head = action_head(g, d["action"], self.heads[g], bits, bit_options, gumbel_options)
+                actors[g] = make_fleet_actor(
+                    g,
+                    self.fleet_layout(env),
+                    d["action"],
+                    d["action"] + bits,
+                    cfg.actor_hidden,
+                    head,
+                ).to(device)
+                continue
             actors[g] = make_actor(
                 g,
                 d["obs"],
@@ -129,25 +152,23 @@ class MADDPG:
                 cfg.actor_hidden,
                 share_params=cfg.share_params,
                 binary_message_dims=bits,
-                bit_options={
-                    "tau": cfg.gumbel_tau,
-                    "sample": cfg.bit_exploration == "gumbel",
-                    "straight_through": cfg.bit_gradient == "straight_through",
-                },
+                bit_options=bit_options,
                 head=self.heads[g],
-                gumbel_options={
-                    "tau": cfg.gumbel_tau,
-                    "deterministic": cfg.gumbel_eval,
-                    "hard": hard[g],
-                    "target": cfg.gumbel_target,
-                },
+                gumbel_options=gumbel_options,
             ).to(device)
-        critics = {
-            g: make_critic(g, self.groups, cfg.critic_hidden, centralised=cfg.name == "maddpg").to(
-                device
-            )
-            for g in self.groups
-        }
+        if cfg.fleet:
+            layout = self.fleet_layout(env)
+            critics = {
+                g: make_fleet_critic(g, layout, d["obs"], d["action"], cfg.critic_hidden).to(device)
+                for g, d in self.groups.items()
+            }
+        else:
+            critics = {
+                g: make_critic(
+                    g, self.groups, cfg.critic_hidden, centralised=cfg.name == "maddpg"
+                ).to(device)
+                for g in self.groups
+            }
         self.policy = TensorDictSequential(*actors.values())
         anneal = cfg.noise_anneal_frames or max(1, int(0.6 * total_frames))
         # OU noise explores the tanh groups; a Gumbel head explores by its own samples
@@ -211,8 +232,23 @@ class MADDPG:
             sampler=RandomSampler(),
             batch_size=cfg.batch_size,
         )
+        self._observed = set(env.observation_spec.keys(True, True))
         self.keys = self._transition_keys()
         self.frames = 0
+
+    def fleet_layout(self, env) -> FleetLayout:
+        """The fleet networks' input layout (``algo.fleet``): collision's one ship group only."""
+        base = env.base_env
+        if (
+            self.cfg.name != "maddpg"
+            or list(self.groups) != ["ships"]
+            or not hasattr(base, "sensing")
+        ):
+            raise ConfigError(
+                f"algo.fleet=true with {self.cfg.name} on this scenario: allowed with maddpg on "
+                "collision (one group of ships)"
+            )
+        return FleetLayout.of_env(base)
 
     def _signalling_groups(self, env) -> list[str]:
         """The groups ``algo.signalling`` applies to: the env's message groups with a Gumbel
@@ -233,6 +269,7 @@ class MADDPG:
         keys: list = []
         for g, d in self.groups.items():
             obs = [(g, "observation")] + ([(g, "message_in")] if d["message"] else [])
+            obs += [(g, "present")] if (g, "present") in self._observed else []
             keys += obs + [(g, "action"), ("next", g, "reward")] + [("next", *k) for k in obs]
         return [*keys, ("next", "terminated")]
 
@@ -287,6 +324,18 @@ class MADDPG:
             "noise": [n.state_dict() for n in self.noise.values()],
             "frames": self.frames,
         }
+
+    def load_weights(self, state: dict) -> None:
+        """Only the networks and their targets of a :meth:`state_dict` (``experiment.init_from``);
+        a :class:`ConfigError` where they do not fit."""
+        try:
+            self.loss.load_state_dict(state["loss"])
+        except (RuntimeError, KeyError) as err:
+            first = str(err).strip().splitlines()[0]
+            raise ConfigError(
+                f"experiment.init_from: its networks do not fit this run's ({first}); allowed a "
+                "policy of the same algorithm and networks"
+            ) from None
 
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])

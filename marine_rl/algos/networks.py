@@ -162,6 +162,27 @@ class _Tanh(nn.Module):
         return torch.tanh(x)
 
 
+def action_head(
+    group: str,
+    action_dim: int,
+    head: str = "tanh",
+    binary_message_dims: int = 0,
+    bit_options: dict | None = None,
+    gumbel_options: dict | None = None,
+) -> nn.Module:
+    """The module from an actor's pre-activations to its action (:func:`make_actor`'s
+    ``head``): tanh, tanh with Gumbel bits, or a Gumbel-softmax one-hot."""
+    if head == "gumbel":
+        if binary_message_dims:
+            raise ValueError(f"group {group!r}: a Gumbel-softmax head has no binary message bits")
+        return GumbelSoftmaxHead(**(gumbel_options or {}))
+    if binary_message_dims:
+        return GumbelMessageHead(
+            action_dim - binary_message_dims, binary_message_dims, **(bit_options or {})
+        )
+    return _Tanh()
+
+
 def make_actor(
     group: str,
     obs_dim: int,
@@ -196,16 +217,7 @@ def make_actor(
         num_cells=list(hidden),
         activation_class=nn.ReLU,
     )
-    if head == "gumbel":
-        if binary_message_dims:
-            raise ValueError(f"group {group!r}: a Gumbel-softmax head has no binary message bits")
-        output: nn.Module = GumbelSoftmaxHead(**(gumbel_options or {}))
-    elif binary_message_dims:
-        output = GumbelMessageHead(
-            action_dim - binary_message_dims, binary_message_dims, **(bit_options or {})
-        )
-    else:
-        output = _Tanh()
+    output = action_head(group, action_dim, head, binary_message_dims, bit_options, gumbel_options)
     return TensorDictSequential(
         TensorDictModule(_Concat(), in_keys=in_keys, out_keys=[(group, "actor_input")]),
         TensorDictModule(

@@ -42,6 +42,9 @@ class MADDPGConfig(AlgoConfig):
     updates_per_batch: int | None = param(None, 1)  # gradient steps per collected batch
     warmup_frames: int = param(0, 0)  # frames collected before the first update
     share_params: bool = True  # one actor (and critic) per group, shared by its agents
+    # fleet networks (marine_rl.algos.fleet, collision, maddpg): shared-weight set encoders of
+    # the received messages and sensed ships, so one policy runs any number of ships
+    fleet: bool = False
     ou_sigma: float | None = param(None, 0.0)  # OU noise scale (stationary std σ/√(2θ))
     ou_theta: float = param(0.15, 0.0)
     noise_init: float = param(1.0, 0.0)  # OU noise scale, annealed linearly ...

@@ -89,6 +89,10 @@ class ExperimentConfig:
     log_animation: bool = False  # log an animation of one final-evaluation episode
     save_buffer: bool = True  # checkpoints keep the replay buffer (else resume starts it empty)
     keep_checkpoints: int = param(1, 1)  # checkpoints kept: the last one, and K - 1 before it
+    # start the networks (and their targets) from another run's policy, a run dir, model or
+    # checkpoint with the same networks (maddpg/iddpg; optimisers, noise and buffer start
+    # fresh): a curriculum, e.g. fleet sizes with algo.fleet=true
+    init_from: str | None = None
 
 
 @dataclass

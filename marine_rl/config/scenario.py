@@ -159,7 +159,7 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # messages (marine_rl.maritime.sensing); none: the paper's blind ships
     sensing: str = param("none", choices=("none", "ais"))
     sensing_k: int = param(3, 1)
-    sensing_range: float = param(200.0, 0.0, low_open=True)
+    sensing_range: float = param(200.0, 0.0, 10_000.0, low_open=True)
     sensing_position_noise: float = param(0.0, 0.0)  # m, standard deviation
     sensing_course_noise_deg: float = param(0.0, 0.0, 90.0)  # standard deviation
     sensing_dropout: float = param(0.0, 0.0, 1.0, high_open=True)  # P(a ship in range is missed)
@@ -172,10 +172,16 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # the roles of every ship but the first: file (as written), learned, hold (hold course and
     # stay silent)
     file_targets: str = param("file", choices=("file", "learned", "hold"))
+    # a mix of fleet sizes: each episode has N ships, N drawn uniformly from this list (each in
+    # [2, n_ships]); the env's other ships are absent (far away, silent, masked: the
+    # ("ships", "present") observation); None: always n_ships
+    fleet_sizes: list[int] | None = None
 
     def check(self, prefix: str = "scenario.") -> None:
         ShipScenarioConfig.check(self, prefix)
         EncounterConfig.check(self, prefix)
+        for size in self.fleet_sizes or []:
+            check_range(f"{prefix}fleet_sizes", size, 2, self.n_ships)
 
 
 @dataclass

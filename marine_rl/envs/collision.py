@@ -63,7 +63,7 @@ from marine_rl.envs.collision_step import (
 )
 from marine_rl.envs.episodes import at_end, first_episode_end, path_length, rate, rate_summary
 from marine_rl.maritime import colregs
-from marine_rl.maritime.encounters import fleet_uniforms
+from marine_rl.maritime.encounters import fleet_uniforms, mixed_fleet_uniforms
 from marine_rl.maritime.scenario_file import case_tensors, load_scenario_file
 from marine_rl.maritime.sensing import SENSED_FEATURES, Sensing, sensing_draws
 
@@ -157,7 +157,8 @@ class ShipCollisionEnv(ShipEnvBase):
             sensing=self.sensing,
             safe_distance=cfg.safe_distance * self.params.L,
             r_safe=cfg.r_safe,
-            scripted=self._file is not None,
+            scripted=self._file is not None or cfg.fleet_sizes is not None,
+            fleet_sizes=None if cfg.fleet_sizes is None else tuple(cfg.fleet_sizes),
             pid_kp=pid.kp,
             pid_kd=pid.kd,
         )
@@ -229,12 +230,14 @@ class ShipCollisionEnv(ShipEnvBase):
             case=Unbounded(sh, dtype=torch.long, device=dev),
             shape=sh,
         )
+        present = {} if self.constants.fleet_sizes is None else {"present": flag.clone()}
         self.observation_spec = Composite(
             ships=group(
                 sh,
                 observation=Unbounded((B, n, self.ship_obs_dim), device=dev, dtype=dt),
                 message_in=message_spec((B, n, (n - 1) * k), self.binary_messages, dev, dt),
                 info=info,
+                **present,
             ),
             state=Unbounded((B, n * self.ship_obs_dim), device=dev, dtype=dt),
             shape=(B,),
@@ -252,13 +255,19 @@ class ShipCollisionEnv(ShipEnvBase):
     def _outputs(self, flat: dict[str, torch.Tensor]) -> dict:
         """Nest the step functions' flat outputs as the TensorDict entries."""
         ships = {"observation": flat.pop("observation"), "message_in": flat.pop("message_in")}
+        if "present" in flat:  # scenario.fleet_sizes
+            ships["present"] = flat.pop("present")
         if "reward" in flat:
             ships["reward"] = flat.pop("reward")
         root = {key: flat.pop(key) for key in ("state", "done", "terminated", "truncated")}
         return {"ships": {**ships, "info": flat}, **root}
 
     def _restart(self, mask: torch.Tensor) -> dict:
-        draws = fleet_uniforms(self.n_ships) + (0 if self._file is None else 2 + self.n_ships)
+        n = self.n_ships
+        sampler = (
+            fleet_uniforms(n) if self.constants.fleet_sizes is None else mixed_fleet_uniforms(n)
+        )
+        draws = sampler + (0 if self._file is None else 2 + n)
         uniforms = self._rand(draws, self.num_envs)
         fields, ep, out = self._restart_fn(
             self.constants,

@@ -19,7 +19,12 @@ from marine_rl.envs.base import (
     velocity,
 )
 from marine_rl.maritime import colregs
-from marine_rl.maritime.encounters import fleet_from_uniforms, fleet_uniforms
+from marine_rl.maritime.encounters import (
+    fleet_from_uniforms,
+    fleet_uniforms,
+    mixed_fleet_from_uniforms,
+    mixed_fleet_uniforms,
+)
 from marine_rl.maritime.scenario_file import ROLES
 from marine_rl.maritime.sensing import Sensing, sense
 
@@ -44,6 +49,7 @@ EPISODE_FIELDS = (
 )
 
 HOLD, PID = ROLES["hold"], ROLES["pid"]
+ABSENT = 3  # a ship not in this episode's fleet (scenario.fleet_sizes)
 
 
 class Constants(NamedTuple):
@@ -69,7 +75,8 @@ class Constants(NamedTuple):
     sensing: Sensing | None
     safe_distance: float  # m
     r_safe: float
-    scripted: bool  # episodes may have scripted ships (a scenario file)
+    scripted: bool  # episodes may have scripted or absent ships (a file, fleet_sizes)
+    fleet_sizes: tuple[int, ...] | None  # the mix of fleet sizes
     pid_kp: float  # the scripted "pid" ships' rudder law (the PID baseline's defaults)
     pid_kd: float  # s
 
@@ -154,6 +161,12 @@ def observe(k: Constants, fields, ep, draws=None) -> dict:
             draws,
         )
         obs = torch.cat((obs, seen), dim=-1)
+    extra = {}
+    if k.fleet_sizes is not None:  # absent ships observe nothing
+        present = ep["scripted"] != ABSENT
+        obs = torch.where(present.unsqueeze(-1), obs, 0.0)
+        extra["present"] = present
+        extra["message_in"] = torch.where(present.unsqueeze(-1), ep["message_in"], 0.0)
     return {
         "observation": obs,
         "message_in": ep["message_in"],
@@ -173,13 +186,16 @@ def observe(k: Constants, fields, ep, draws=None) -> dict:
         "learned": ep["scripted"] == 0,
         "case": ep["case"].unsqueeze(-1).expand(B, n),
         "state": obs.reshape(B, -1),
+        **extra,
     }
 
 
 def _counted_pairs(scripted: torch.Tensor) -> torch.Tensor:
-    """Pairs ``[B, n, n]`` the collision checks count: those with a learned ship."""
-    learned = scripted == 0
-    return learned.unsqueeze(-1) | learned.unsqueeze(-2)
+    """Pairs ``[B, n, n]`` the collision checks count: those with a learned ship and no
+    absent one."""
+    learned, present = scripted == 0, scripted != ABSENT
+    either = learned.unsqueeze(-1) | learned.unsqueeze(-2)
+    return either & present.unsqueeze(-1) & present.unsqueeze(-2)
 
 
 def transition(k: Constants, before, fields, ep: dict, message, others, draws=None):
@@ -244,8 +260,8 @@ def hold(k: Constants, fields, ep: dict, delta_cmd, n_cmd):
     if k.scripted:
         bearing, _ = _goal_geometry(fields, ep["goal"])
         pid = (k.pid_kp * bearing - k.pid_kd * fields[R]).clamp(-k.delta_max, k.delta_max)
-        role = ep["scripted"]
-        delta_cmd = torch.where(role == HOLD, 0.0, torch.where(role == PID, pid, delta_cmd))
+        role = ep["scripted"]  # hold and absent ships: δ = 0
+        delta_cmd = torch.where(role == PID, pid, torch.where(role != 0, 0.0, delta_cmd))
         n_cmd = torch.where(role != 0, cruise, n_cmd)
     return delta_cmd, n_cmd
 
@@ -277,9 +293,9 @@ def _file_episodes(cases: dict, u: torch.Tensor, fraction: float, jitter: float,
     out = {key: value[case] for key, value in cases.items()}
     learned = out["scripted"] == 0
     out["heading"] = out["heading"] + torch.where(learned, jitter * (2 * u[2:].T - 1), 0.0)
-    sampler = {
-        "scripted": torch.zeros(B, n, dtype=torch.long, device=u.device),
-        "talks": torch.ones(B, n, dtype=torch.bool, device=u.device),
+    sampler = {  # the sampler's roles: all learned and talking, unless fleet_sizes set them
+        "scripted": sample.get("scripted", torch.zeros(B, n, dtype=torch.long, device=u.device)),
+        "talks": sample.get("talks", torch.ones(B, n, dtype=torch.bool, device=u.device)),
     }
     merged = {}
     for key, value in out.items():
@@ -299,13 +315,20 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
     """
     B, n = fields.shape[1:]
     ep = dict(ep)
-    n_sampler = fleet_uniforms(n)
-    sample = fleet_from_uniforms(cfg, n, speed, uniforms[:n_sampler])
+    if k.fleet_sizes is None:
+        n_sampler = fleet_uniforms(n)
+        sample = fleet_from_uniforms(cfg, n, speed, uniforms[:n_sampler])
+    else:
+        n_sampler = mixed_fleet_uniforms(n)
+        sample = mixed_fleet_from_uniforms(cfg, n, k.fleet_sizes, speed, uniforms[:n_sampler])
+        present = sample.pop("present")
+        sample["scripted"], sample["talks"] = torch.where(present, 0, ABSENT), present
     if file is not None:
         sample = _file_episodes(file[0], uniforms[n_sampler:], file[1], file[2], sample)
+        ep["case"] = torch.where(mask, sample["case"], ep["case"])
+    if k.scripted:
         ep["scripted"] = torch.where(mask.view(B, 1), sample["scripted"], ep["scripted"])
         ep["talks"] = torch.where(mask.view(B, 1), sample["talks"], ep["talks"])
-        ep["case"] = torch.where(mask, sample["case"], ep["case"])
     point = sample["meeting_point"]
     m1, m2, m3 = mask.view(B, 1), mask.view(B, 1, 1), mask.view(1, B, 1)
     ep["meeting_point"] = torch.where(m1, point, ep["meeting_point"])

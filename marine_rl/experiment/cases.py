@@ -5,8 +5,8 @@ Each case runs ``episodes_per_case`` episodes (one per env; the file's heading j
 differ). An episode passes when every learned ship reached its goal, no pair with a learned
 ship came inside the safe passing distance (``scenario.safe_distance`` ship lengths) and every
 learned ship that had to give way turned to starboard as COLREGs require; a case passes when
-all its episodes pass. A case whose fleet size the policy was not trained for (fixed-N policies)
-is listed as skipped.
+all its episodes pass. A fixed-N policy plays only the cases of the fleet size it was trained
+for (the others are listed as skipped); a fleet policy (``algo.fleet``) plays every case.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ def _case_row(name: str, n: int, per_episode: dict[str, torch.Tensor], index: to
     learned = ep["learned"]
     path = (ep["path_length"] * learned).sum(-1)
     straight = (ep["straight_distance"] * learned).sum(-1)
+    overhead = path / straight - 1.0
     return {
         "case": name,
         "n_ships": n,
@@ -43,7 +44,10 @@ def _case_row(name: str, n: int, per_episode: dict[str, torch.Tensor], index: to
         "success_rate": float(ep["success"].float().mean()),
         "collision_rate": float(ep["collision"].float().mean()),
         "closest_approach_L": float(ep["closest_approach_L"].min()),
-        "path_overhead": float((path / straight - 1.0).mean()),
+        # over the episodes in which every learned ship arrived (None: none did)
+        "path_overhead": float(overhead[ep["success"]].mean())
+        if bool(ep["success"].any())
+        else None,
         "give_way_compliant": bool((ep["give_way_compliant"] == ep["give_way_obligated"]).all()),
     }
 
@@ -59,15 +63,18 @@ def evaluate_cases(
     scenario = config["scenario"]
     cases = load_scenario_file(scenario["file"]).cases
     trained_n = ckpt["config"]["scenario"]["n_ships"]
+    any_n = bool(ckpt["config"]["algo"].get("fleet", False))  # fleet networks take any N
     rows: dict[str, dict] = {}
     episodes: dict[str, tuple[TensorDictBase, int]] = {}
     all_success, all_collision = [], []
     for n in sorted({len(c.ships) for c in cases}):
-        if n != trained_n:
+        if n != trained_n and not any_n:
             for case in (c for c in cases if len(c.ships) == n):
-                rows[case.name] = {"case": case.name, "n_ships": n, "skipped": (
-                    f"the policy was trained for {trained_n} ships (fixed-N)"
-                )}
+                rows[case.name] = {
+                    "case": case.name,
+                    "n_ships": n,
+                    "skipped": (f"the policy was trained for {trained_n} ships (fixed-N)"),
+                }
             continue
         sized = {**config, "scenario": {**scenario, "n_ships": n, "file_fraction": 1.0}}
         names = [c.name for c in cases if len(c.ships) == n]
@@ -107,10 +114,11 @@ def cases_table(summary: dict[str, Any]) -> str:
         if "skipped" in r:
             lines.append(f"{r['case']:>6} {r['n_ships']:>5}  skipped: {r['skipped']}")
             continue
+        overhead = "-" if r["path_overhead"] is None else f"{100 * r['path_overhead']:.1f}"
         lines.append(
             f"{r['case']:>6} {r['n_ships']:>5} {'yes' if r['passed'] else 'no':>6} "
             f"{100 * r['pass_rate']:>6.1f} {100 * r['collision_rate']:>6.1f} "
-            f"{r['closest_approach_L']:>9.2f} {100 * r['path_overhead']:>7.1f}"
+            f"{r['closest_approach_L']:>9.2f} {overhead:>7}"
         )
     lines.append(
         f"passed {summary['cases_passed']} of {summary['cases_evaluated']} evaluated cases "

@@ -51,6 +51,7 @@ from marine_rl.experiment.evaluation import evaluate_policy, group_returns
 from marine_rl.experiment.lock import RunLock
 from marine_rl.experiment.loggers import LOG, RunLogger
 from marine_rl.experiment.resources import check_resources
+from marine_rl.resources import find_model
 from marine_rl.viz import animate_episode, plot_episode
 
 
@@ -144,9 +145,20 @@ class Experiment:
             eval_episodes or exp.eval_episodes, exp.eval_seed + run.seed, compile_kernels=False
         )
         self.algo: Algorithm = make_algo(run.algo, self.env, exp.frames, run.device)
+        if exp.init_from is not None:
+            self._init_weights(exp.init_from)
         self.counters = {"frames": 0, "iterations": 0, "last_eval": 0, "last_checkpoint": 0}
         self._resume_rng: dict | None = None
         self._buffer_meta: dict | None = None  # the replay buffer's record at the last save
+
+    def _init_weights(self, source: str) -> None:
+        """The networks of ``experiment.init_from`` (a run dir, model or checkpoint)."""
+        if not hasattr(self.algo, "load_weights"):
+            raise ConfigError(
+                f"experiment.init_from with algo.name={self.config.algo.name!r}: allowed with "
+                "maddpg or iddpg"
+            )
+        self.algo.load_weights(load_checkpoint(find_model(source))["algo"])
 
     @classmethod
     def from_overrides(

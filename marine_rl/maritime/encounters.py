@@ -190,6 +190,71 @@ def fleet_from_uniforms(
     }
 
 
+#: Where absent ships of a mixed-size episode sail [m]: far beyond any sensing range.
+ABSENT_DISTANCE = 1e5
+
+
+def mixed_fleet_uniforms(n_max: int) -> int:
+    """Uniforms per episode of :func:`mixed_fleet_from_uniforms` (up to ``n_max`` ships)."""
+    return 1 + ENCOUNTER_UNIFORMS + 2 + 3 * n_max
+
+
+def mixed_fleet_from_uniforms(
+    cfg: EncounterConfig, n_max: int, sizes: tuple[int, ...], speed: float, u: Tensor
+) -> dict[str, Tensor]:
+    """Episodes of N ships drawn uniformly from ``sizes`` in a fleet of width ``n_max``, from
+    ``u [mixed_fleet_uniforms(n_max), ...]`` uniforms: N = 2 as :func:`encounters_from_uniforms`,
+    N > 2 as :func:`sample_fleet`'s ring (bearings 2π/N apart); ships N … n_max − 1 are absent,
+    sailing straight ``ABSENT_DISTANCE`` away and 1 km apart. The fields of
+    :class:`EncounterSample` and ``present [..., n_max]`` (bool)."""
+    choice = torch.tensor(sizes, device=u.device)
+    size = choice[(u[0] * len(sizes)).long().clamp(max=len(sizes) - 1)]  # [...]
+    pair = encounters_from_uniforms(cfg, speed, u[1 : 1 + ENCOUNTER_UNIFORMS])
+    ring_u = u[1 + ENCOUNTER_UNIFORMS :].movedim(0, -1)  # [..., 2 + 3 n_max]
+    index = torch.arange(n_max, device=u.device, dtype=u.dtype)
+    spacing = (2 * math.pi / size.to(u.dtype)).unsqueeze(-1)
+    phi0, base_u = ring_u[..., 0:1], ring_u[..., 1:2]
+    jitter_phi = ring_u[..., 2 : 2 + n_max]
+    jitter_r, jitter_psi = ring_u[..., 2 + n_max : 2 + 2 * n_max], ring_u[..., 2 + 2 * n_max :]
+    phi = (-math.pi + 2 * math.pi * phi0) + spacing * index + (2 * jitter_phi - 1) * (spacing / 3)
+    low, high = cfg.r1 + cfg.radius_jitter, cfg.r2 - cfg.radius_jitter
+    radius = low + (high - low) * base_u + (2 * jitter_r - 1) * cfg.radius_jitter
+    position = radius.unsqueeze(-1) * heading_vector(phi)
+    eps = math.radians(cfg.heading_jitter_deg)
+    heading = wrap_to_pi(phi + math.pi + (2 * jitter_psi - 1) * eps)
+    goal = position + (radius + cfg.goal_distance).unsqueeze(-1) * heading_vector(heading)
+    ones = torch.ones_like(radius)
+    ring = {
+        "position": position,
+        "heading": heading,
+        "goal": goal,
+        "speed": speed * ones,
+        "rev_fraction": ones,
+        "radius": radius,
+    }
+    present = index < size.unsqueeze(-1)
+    two = (size == 2).unsqueeze(-1)
+    far = torch.stack((ABSENT_DISTANCE + 1e3 * index, torch.full_like(index, ABSENT_DISTANCE)), -1)
+    out = {}
+    for key, value in ring.items():  # N = 2: ships 0 and 1 from the two-ship sampler
+        ship_dim = -1 if value.dim() == two.dim() else -2
+        rest = value.narrow(ship_dim, 2, n_max - 2)
+        mask = two if ship_dim == -1 else two.unsqueeze(-1)
+        out[key] = torch.where(mask, torch.cat((pair[key], rest), dim=ship_dim), value)
+    absent = ~present
+    out["position"] = torch.where(
+        absent.unsqueeze(-1), far.expand_as(out["position"]), out["position"]
+    )
+    out["heading"] = torch.where(absent, 0.0, out["heading"])
+    out["goal"] = torch.where(absent.unsqueeze(-1), far + 1e3, out["goal"])
+    out["speed"] = torch.where(absent, speed, out["speed"])
+    out["rev_fraction"] = torch.where(absent, 1.0, out["rev_fraction"])
+    out["meeting_point"] = torch.zeros_like(position[..., 0, :])
+    out["encounter"] = torch.where(size == 2, pair["encounter"], 0)
+    out["present"] = present
+    return out
+
+
 def _draw(
     cfg: EncounterConfig,
     n_ships: int,

@@ -317,3 +317,34 @@ def test_closest_approach_summary():
     out = closest_approach_summary(closest)
     assert out["median"] == 1.5 and out["episodes"] == 5
     assert (out["below_1L"], out["below_2L"], out["below_3L"]) == (0.2, 0.6, 0.8)
+
+
+# ---- mixed fleet sizes ---------------------------------------------------------------------------
+def test_fleet_sizes_mix_and_absent_ships_do_not_exist():
+    env = ShipCollisionEnv(3000, n_ships=6, fleet_sizes=[2, 4, 6], sensing="ais", seed=0)
+    td = env.reset()
+    present = td["ships", "present"]
+    counts = present.sum(-1)
+    for size in (2, 4, 6):  # uniform over the list: 4 sigma of a binomial share
+        assert abs(float((counts == size).float().mean()) - 1 / 3) < 4 * math.sqrt(2 / 9 / 3000)
+    assert bool((present == (torch.arange(6) < counts.unsqueeze(-1))).all())  # the first N ships
+    obs = td[OBS]
+    assert bool((obs[~present] == 0).all()) and bool(
+        (td["ships", "message_in"][~present] == 0).all()
+    )
+    # nobody senses an absent ship: the sensed slots hold at most N - 1 ships
+    sensed = obs[..., env.observation_layout["sensed"]].unflatten(-1, (3, SENSED_FEATURES))
+    assert bool((sensed[..., -1].sum(-1) <= (counts - 1).clamp(max=3).unsqueeze(-1)).all())
+    # two-ship episodes come from the encounter sampler, with its encounter types
+    two = counts == 2
+    assert set(td[INFO]["encounter"][two][:, 0, 1].tolist()) == {1, 2, 3}
+    rollout = env.rollout(40, constant_actions(env, torch.tensor([1.0, 0, 0, 0, 0])))
+    assert float(rollout["next", *INFO, "min_separation"].min()) < 1e4  # only present pairs
+    absent = ~rollout["ships", "present"]  # the rollout's own episodes
+    far = rollout["next", *INFO, "position"][absent]
+    assert bool((far.abs() > 5e4).any(-1).all())  # absent ships stay far away
+
+
+def test_fleet_sizes_must_fit_the_fleet():
+    with pytest.raises(ConfigError, match="scenario.fleet_sizes=7"):
+        ShipCollisionEnv(2, n_ships=6, fleet_sizes=[2, 7])
