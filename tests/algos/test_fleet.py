@@ -104,7 +104,7 @@ def test_fleet_needs_maddpg_on_collision():
         {"scenario": {"name": "navigation"}, "algo": {"name": "maddpg", "fleet": True}}
     )
     env = make_env(run.scenario, run.channel, num_envs=2, seed=0, compile_kernels=False)
-    with pytest.raises(ConfigError, match="algo.fleet=true"):
+    with pytest.raises(ConfigError, match=r"algo\.fleet=true"):
         make_algo(run.algo, env, 1000, "cpu")
 
 
@@ -135,7 +135,7 @@ def test_init_from_starts_a_larger_fleet_from_a_smaller_fleets_policy(tmp_path):
         assert torch.equal(value, saved[key]), key
     assert second.algo.frames == 0 and len(second.algo.buffer) == 0
     plain = [a for a in SMOKE if a != "algo.fleet=true"]
-    with pytest.raises(ConfigError, match="experiment.init_from: its networks do not fit"):
+    with pytest.raises(ConfigError, match=r"experiment\.init_from: its networks do not fit"):
         Experiment.from_overrides(
             [*plain, f"experiment.init_from={tmp_path / 'n2'}"], tmp_path / "x"
         )

@@ -346,5 +346,5 @@ def test_fleet_sizes_mix_and_absent_ships_do_not_exist():
 
 
 def test_fleet_sizes_must_fit_the_fleet():
-    with pytest.raises(ConfigError, match="scenario.fleet_sizes=7"):
+    with pytest.raises(ConfigError, match=r"scenario\.fleet_sizes=7"):
         ShipCollisionEnv(2, n_ships=6, fleet_sizes=[2, 7])
