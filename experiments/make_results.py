@@ -25,6 +25,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import ClassVar
 
+import results_fleet as fleet
 import results_goals as goals
 import results_notes as notes
 import results_tables as tables
@@ -112,9 +113,12 @@ def _fields(template: str) -> dict:
     meta = {exp: (fig, what, commands[exp]) for exp, fig, what in ROW.findall(template)}
     ours, figure = tables.cells(meta)
     measured, met = goals.cells()
+    fleet_ours, fleet_figure = fleet.cells()
     fields = {
         "ours": ours,
         "figure": figure,
+        "fleet": fleet_ours,
+        "fleet_figure": fleet_figure,
         "measured": defaultdict(lambda: MISSING, measured),
         "met": defaultdict(lambda: MISSING, met),
         "paper": SimpleNamespace(**PAPER),

@@ -11,7 +11,8 @@ per env, each env's first episode) and prints one JSON object on its last line: 
 with its 95% Wilson interval, steps to goal, and for collision the collision rate, COLREGs
 compliance and per-encounter success. ``+channel=…`` evaluates under another channel than the
 one trained with; ``channel.<field>=…`` alone changes a field of the trained one;
-``scenario.<field>=…`` changes a field of the trained scenario (e.g. ``scenario.n_ships=4``).
+``scenario.<field>=…`` changes a field of the trained scenario (``scenario.n_ships=N``: exactly
+N ships, also for a policy trained on a mix of fleet sizes).
 With ``scenario.file=<name|yaml>`` (collision) it scores the file's cases instead
 (:mod:`marine_rl.experiment.cases`; ``episodes_per_case=K``): the per-case table on stdout, then
 the JSON with ``cases`` and ``cases_passed``; ``render=true`` draws every case in one figure.

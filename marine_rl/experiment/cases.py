@@ -76,7 +76,8 @@ def evaluate_cases(
                     "skipped": (f"the policy was trained for {trained_n} ships (fixed-N)"),
                 }
             continue
-        sized = {**config, "scenario": {**scenario, "n_ships": n, "file_fraction": 1.0}}
+        sized = {**scenario, "n_ships": n, "file_fraction": 1.0, "fleet_sizes": None}
+        sized = {**config, "scenario": sized}
         names = [c.name for c in cases if len(c.ships) == n]
         policy, env, _ = policy_from_checkpoint(ckpt, len(names) * episodes_per_case, seed, sized)
         _, per_episode, rollout = evaluate_policy(env, policy, seed)

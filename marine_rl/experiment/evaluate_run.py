@@ -38,6 +38,8 @@ def _with_scenario(config: dict[str, Any], changes: dict[str, Any]) -> dict[str,
             f"scenario.name={changes['name']!r}: allowed {config['scenario']['name']!r} (the "
             "scenario the policy was trained on; change its fields instead)"
         )
+    if "n_ships" in changes and "fleet_sizes" not in changes:
+        changes = {**changes, "fleet_sizes": None}  # exactly that many ships, not the mix
     return {**config, "scenario": {**config["scenario"], **changes}}
 
 

@@ -1,0 +1,79 @@
+"""Collect the fleet evaluations of RESULTS.md's F2 and F3 rows.
+
+    python experiments/fleet_eval.py sizes <policy> --sizes 2,3,4,6,8,10 [--episodes 1000]
+    python experiments/fleet_eval.py imazu <policy> [<policy> ...] [--modes file,hold]
+
+``sizes``: ``python -m marine_rl.evaluate <policy> scenario.n_ships=N`` for every N, into
+``experiments/results/F3.json``. ``imazu``: ``python -m marine_rl.evaluate <policy>
+scenario.file=imazu scenario.file_targets=<mode>`` per policy and mode, into
+``experiments/results/F2.json`` (entries of other policies kept), and the first policy's
+per-case figure of the first mode as ``figures/F2_imazu.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "experiments" / "results"
+
+
+def evaluate(policy: str, *options: str) -> dict:
+    """The JSON that ``python -m marine_rl.evaluate`` prints last."""
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, "-m", "marine_rl.evaluate", policy, *options, f"output_dir={out}"]
+        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=True)
+        figure = next(Path(out).glob("cases_*.png"), None)
+        if figure is not None:
+            shutil.copy(figure, RESULTS / "figures" / "F2_imazu.png")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def sizes(args) -> None:
+    by_size = {}
+    for n in (int(s) for s in args.sizes.split(",")):
+        summary = evaluate(args.policies[0], f"scenario.n_ships={n}", f"episodes={args.episodes}")
+        by_size[str(n)] = summary
+        print(
+            f"N = {n}: success {summary['success_rate']:.3f}, collisions "
+            f"{summary['collision_rate']:.3f}"
+        )
+    out = {"policy": args.policies[0], "trained": args.trained, "by_size": by_size}
+    (RESULTS / "F3.json").write_text(json.dumps(out, indent=1) + "\n")
+
+
+def imazu(args) -> None:
+    path = RESULTS / "F2.json"
+    data = json.loads(path.read_text()) if path.is_file() else {"evaluations": []}
+    fresh = [(p, m) for p in args.policies for m in args.modes.split(",")]
+    data["evaluations"] = [e for e in data["evaluations"] if (e["policy"], e["mode"]) not in fresh]
+    for k, (policy, mode) in enumerate(fresh):
+        options = ["scenario.file=imazu", f"scenario.file_targets={mode}"]
+        summary = evaluate(policy, *options, *(["render=true"] if k == 0 else []))
+        data["evaluations"].append({"policy": policy, "mode": mode, "summary": summary})
+        print(f"{policy} {mode}: {summary['cases_passed']} of {summary['cases_evaluated']}")
+    path.write_text(json.dumps(data, indent=1) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("what", choices=("sizes", "imazu"))
+    parser.add_argument("policies", nargs="+")
+    parser.add_argument("--sizes", default="2,3,4,6,8,10")
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--modes", default="file,hold")
+    parser.add_argument("--trained", default="", help="how the policy was trained (F3 row)")
+    args = parser.parse_args(argv)
+    (RESULTS / "figures").mkdir(parents=True, exist_ok=True)
+    (sizes if args.what == "sizes" else imazu)(args)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,99 @@
+"""RESULTS.md rows F1–F3 (issue 17, beyond the paper): safe passing with the ego frame and AIS,
+the Imazu cases, one fleet policy at any N; from the results files under experiments/results/.
+
+- F1: ``F1.json`` (experiments/seeds.py) and ``F1_shipped.json`` (the shipped two-ship policy
+  re-scored with the same metrics: ``python -m marine_rl.evaluate collision_maddpg
+  episodes=2000``).
+- F2: ``F2.json``: per policy and mode the JSON of ``python -m marine_rl.evaluate <policy>
+  scenario.file=imazu [scenario.file_targets=hold]``.
+- F3: ``F3.json``: per fleet size the evaluation JSON of the fleet policy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import results_figures as figures
+from results_data import RESULTS, load, pct, read, summarise, worst_encounter
+
+#: scenario.file_targets -> how the row names the mode
+MODES = {"file": "every ship learned", "hold": "targets hold course and stay silent"}
+
+
+def _below(final: dict, limit: str = "below_2L") -> float:
+    return final["closest_approach_L"][limit]
+
+
+def row_f1(runs: list[dict]) -> str:
+    """Per run name: success over seeds, collisions, the worst encounter, the share of
+    episodes whose closest approach fell below 2 L and its median."""
+    parts = []
+    for name, s in summarise(runs).items():
+        fs = [r["final"] for r in runs if r["name"] == name]
+        seeds = ", ".join(pct(v) for v in s["values"])
+        parts.append(
+            f"**{name}**: success {pct(s['mean'])} [{pct(s['ci'][0])}, {pct(s['ci'][1])}] "
+            f"(seeds {', '.join(map(str, s['seeds']))}: {seeds}); collisions "
+            f"{pct(np.mean([f['collision_rate'] for f in fs]))} (worst seed "
+            f"{pct(max(f['collision_rate'] for f in fs))}); worst encounter "
+            f"{pct(min(worst_encounter(f) for f in fs))} (over seeds and types); closest "
+            f"approach below 2 L in {pct(np.mean([_below(f) for f in fs]))} of episodes (worst "
+            f"seed {pct(max(_below(f) for f in fs))}), median "
+            f"{np.mean([f['closest_approach_L']['median'] for f in fs]):.2f} L; COLREGs "
+            f"compliance {pct(np.mean([f['colregs_compliance_rate'] for f in fs]))}; "
+            f"{s['episodes']} episodes each"
+        )
+    if (RESULTS / "F1_shipped.json").is_file():
+        f = read("F1_shipped")
+        overtaking = f["closest_approach_by_encounter_L"]["overtaking"]
+        parts.append(
+            f"**shipped collision_maddpg** (earth frame, no sensing; {f['episodes']} episodes): "
+            f"success {pct(f['success_rate'])}, collisions {pct(f['collision_rate'])}, closest "
+            f"approach below 2 L in {pct(_below(f))} (overtaking {pct(overtaking['below_2L'])}, "
+            f"median {overtaking['median']:.2f} L), COLREGs compliance "
+            f"{pct(f['colregs_compliance_rate'])}"
+        )
+    return "<br>".join(parts)
+
+
+def row_f2(data: dict) -> str:
+    """Per policy and mode: cases passed of those it plays, and the closest approach per case."""
+    parts = []
+    for entry in data["evaluations"]:
+        s = entry["summary"]
+        played = [r for r in s["cases"] if "skipped" not in r]
+        closest = ", ".join(
+            f"{r['case']}: {r['closest_approach_L']:.1f}{'' if r['passed'] else '✗'}"
+            for r in played
+        )
+        parts.append(
+            f"**{entry['policy']}**, {MODES[entry['mode']]}: {s['cases_passed']} of {len(played)} "
+            f"played cases passed ({s['cases_total']} in the file; closest approach [L] per "
+            f"case, ✗ failed: {closest})"
+        )
+    return "<br>".join(parts)
+
+
+def row_f3(data: dict) -> str:
+    """The fleet policy's success and collisions per fleet size."""
+    sizes = sorted(data["by_size"], key=int)
+    cells = [
+        f"N = {n}: {pct(data['by_size'][n]['success_rate'])} "
+        f"({pct(data['by_size'][n]['collision_rate'])} collisions)"
+        for n in sizes
+    ]
+    return f"**{data['policy']}** ({data['trained']}): " + "; ".join(cells)
+
+
+def cells() -> tuple[dict[str, str], dict[str, str]]:
+    """The "ours" and figure cells of the F rows (a row without its file says so)."""
+    ours, figure = {}, {}
+    runs = load("F1")
+    ours["F1"] = row_f1(runs) if runs else "not run yet"
+    figure["F1"] = ""
+    ours["F2"] = row_f2(read("F2")) if (RESULTS / "F2.json").is_file() else "not run yet"
+    figure["F2"] = (
+        figures.link("F2", "F2_imazu") if (RESULTS / "figures" / "F2_imazu.png").is_file() else ""
+    )
+    ours["F3"] = row_f3(read("F3")) if (RESULTS / "F3.json").is_file() else "not run yet"
+    figure["F3"] = ""
+    return ours, figure
