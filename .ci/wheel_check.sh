@@ -25,5 +25,8 @@ tail -n 1 "$work/train.out" | "$py" -c "import json, sys; print('smoke training:
 MARINE_RL_MODELS="$repo/models" "$work/venv/bin/marine-rl-evaluate" collision_maddpg episodes=50 \
     output_dir="$work/eval" | tail -n 1 > "$work/eval.json"
 "$py" -c "import json; print('evaluate collision_maddpg by name:', json.load(open('$work/eval.json'))['success_rate'])"
+MARINE_RL_MODELS="$repo/models" "$work/venv/bin/marine-rl-evaluate" collision_maddpg \
+    scenario.file=imazu output_dir="$work/imazu" | tail -n 1 > "$work/imazu.json"
+"$py" -c "import json; print('the shipped Imazu file:', json.load(open('$work/imazu.json'))['cases_total'], 'cases')"
 "$py" "$repo/tests/readme_snippets.py" "$repo/README.md"
 echo "wheel check: ok"

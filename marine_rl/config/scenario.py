@@ -96,6 +96,9 @@ class EncounterConfig:
     overtaken_speed_ratio_min: float = param(0.55, 0.0, 1.0)
     overtaken_speed_ratio_max: float = param(0.7, 0.0, 1.0, low_open=True, high_open=True)
     goal_distance: float = param(30.0, 0.0)  # m beyond P
+    # m: the overtaking ship's goal this far beyond the overtaken one's; None: the paper's
+    # geometry (the overtaken ship's goal ρ·goal_distance beyond P, 9-14 m short of the other)
+    overtaking_goal_gap: float | None = param(None, 0.0)
     radius_jitter: float = param(4.0, 0.0)  # m: spread of R_b − R_a
     bow_crossing_prob: float = param(0.25, 0.0, 1.0)
     heading_jitter_deg: float = param(1.0, 0.0, 5.0)
@@ -103,6 +106,10 @@ class EncounterConfig:
     crossing_course_min_deg: float = param(45.0, 10.0, 170.0)
     crossing_course_max_deg: float = param(135.0, 10.0, 170.0)
     overtaking_course_jitter_deg: float = param(10.0, 0.0, 20.0)
+    # N > 2: start bearings around P evenly spread (± a third of 360°/N), or random with gaps of
+    # at least ring_min_gap_deg (all ships still reach P together)
+    ring_bearings: str = param("even", choices=("even", "random"))
+    ring_min_gap_deg: float = param(15.0, 0.0, 60.0)
 
     def check(self, prefix: str = "scenario.") -> None:
         """Rules that tie the sampler's fields together."""
@@ -182,6 +189,11 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
         EncounterConfig.check(self, prefix)
         for size in self.fleet_sizes or []:
             check_range(f"{prefix}fleet_sizes", size, 2, self.n_ships)
+        if self.ring_bearings == "random":  # n_ships minimum gaps must fit in the circle
+            limit = 360.0 / self.n_ships
+            check_range(
+                f"{prefix}ring_min_gap_deg", self.ring_min_gap_deg, 0.0, limit, high_inclusive=False
+            )
 
 
 @dataclass

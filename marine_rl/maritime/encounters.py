@@ -17,6 +17,11 @@ episodes, R_b − R_a is drawn in ±``radius_jitter`` [m]; with probability ``bo
 is drawn over the whole ±(R2 − R1) instead, which yields the paper's bow-crossing cases
 (|R_a − R_b| > 23.7 m) and a continuous spread of |R_a − R_b| for experiment X9.
 
+Goals: ``goal_distance`` beyond P, ρ times that for the overtaken ship, so the two overtaking
+goals lie only (1 − ρ)·30 m ≈ 9–14 m apart on one line (the paper's geometry); with
+``overtaking_goal_gap`` [m] the overtaking ship's goal lies that far beyond the overtaken one's
+(at least ``goal_distance`` beyond P).
+
 Every random number comes from the ``torch.Generator`` passed in, drawn in one call as a block
 of uniforms that pure tensor code maps to episodes (so a compiled reset can run it); no loop
 over samples.
@@ -138,8 +143,13 @@ def encounters_from_uniforms(cfg: EncounterConfig, speed: float, u: Tensor) -> d
     eps = math.radians(cfg.heading_jitter_deg)
     heading = wrap_to_pi(track + torch.stack((uni(-eps, eps), uni(-eps, eps)), dim=-1))
     position = -radius.unsqueeze(-1) * heading_vector(track)  # P is the origin
-    travel = radius + cfg.goal_distance * ratio
-    goal = position + travel.unsqueeze(-1) * heading_vector(heading)
+    beyond = cfg.goal_distance * ratio  # goals beyond P; the slow ship's ρ times as far
+    if cfg.overtaking_goal_gap is not None:  # the fast ship's goal that far past the slow one's
+        fast = torch.clamp(
+            rho.unsqueeze(-1) * cfg.goal_distance + cfg.overtaking_goal_gap, min=cfg.goal_distance
+        )
+        beyond = torch.where(overtaking.unsqueeze(-1) & (ratio == 1.0), fast, beyond)
+    goal = position + (radius + beyond).unsqueeze(-1) * heading_vector(heading)
     return {
         "position": position,
         "heading": heading,
@@ -152,24 +162,32 @@ def encounters_from_uniforms(cfg: EncounterConfig, speed: float, u: Tensor) -> d
     }
 
 
-def fleet_from_uniforms(
-    cfg: EncounterConfig, n_ships: int, speed: float, u: Tensor
+def _ring(
+    cfg: EncounterConfig, size: Tensor | int, n: int, speed: float, u: Tensor
 ) -> dict[str, Tensor]:
-    """:func:`sample_fleet`'s episodes from ``u [fleet_uniforms(n_ships), ...]`` uniforms in
-    [0, 1): the fields of :class:`EncounterSample` as a dict (pure tensor code)."""
-    if n_ships == 2:
-        return encounters_from_uniforms(cfg, speed, u)
-    n = n_ships
-    spacing = 2 * math.pi / n
+    """``n`` ship slots of a ring of ``size`` ships converging on P (:func:`sample_fleet`)
+    from ``u [..., 2 + 3n]`` uniforms (draw-last); slots beyond ``size`` are filled but unused.
+
+    ``cfg.ring_bearings``: ``even`` bearings 2π/size apart (± a third of that), or ``random``:
+    gaps of at least ``ring_min_gap_deg`` with the rest of the circle split at random."""
     index = torch.arange(n, device=u.device, dtype=u.dtype)
-    u = u.movedim(0, -1)  # [..., draws]
     phi0, base_u = u[..., 0:1], u[..., 1:2]
     jitter_phi, jitter_r, jitter_psi = (
         u[..., 2 : 2 + n],
         u[..., 2 + n : 2 + 2 * n],
         u[..., 2 + 2 * n :],
     )
-    phi = (-math.pi + 2 * math.pi * phi0) + spacing * index + (2 * jitter_phi - 1) * (spacing / 3)
+    start = -math.pi + 2 * math.pi * phi0
+    spacing = 2 * math.pi / (size if isinstance(size, int) else size.to(u.dtype).unsqueeze(-1))
+    if cfg.ring_bearings == "even":
+        phi = start + spacing * index + (2 * jitter_phi - 1) * (spacing / 3)
+    else:
+        used = index < (size if isinstance(size, int) else size.unsqueeze(-1))
+        weight = torch.where(used, jitter_phi + 1e-3, 0.0)
+        gap_min = math.radians(cfg.ring_min_gap_deg)
+        free = 2 * math.pi - gap_min * 2 * math.pi / spacing  # the circle less size minimum gaps
+        gaps = gap_min + free * weight / weight.sum(-1, keepdim=True)
+        phi = start + torch.cumsum(gaps, dim=-1) - gaps
     low, high = cfg.r1 + cfg.radius_jitter, cfg.r2 - cfg.radius_jitter
     base = low + (high - low) * base_u
     radius = base + (2 * jitter_r - 1) * cfg.radius_jitter
@@ -184,10 +202,21 @@ def fleet_from_uniforms(
         "goal": goal,
         "speed": speed * ones,
         "rev_fraction": ones,
-        "meeting_point": torch.zeros_like(position[..., 0, :]),
         "radius": radius,
-        "encounter": torch.zeros_like(radius[..., 0], dtype=torch.long),
     }
+
+
+def fleet_from_uniforms(
+    cfg: EncounterConfig, n_ships: int, speed: float, u: Tensor
+) -> dict[str, Tensor]:
+    """:func:`sample_fleet`'s episodes from ``u [fleet_uniforms(n_ships), ...]`` uniforms in
+    [0, 1): the fields of :class:`EncounterSample` as a dict (pure tensor code)."""
+    if n_ships == 2:
+        return encounters_from_uniforms(cfg, speed, u)
+    out = _ring(cfg, n_ships, n_ships, speed, u.movedim(0, -1))
+    out["meeting_point"] = torch.zeros_like(out["position"][..., 0, :])
+    out["encounter"] = torch.zeros_like(out["radius"][..., 0], dtype=torch.long)
+    return out
 
 
 #: Where absent ships of a mixed-size episode sail [m]: far beyond any sensing range.
@@ -210,28 +239,8 @@ def mixed_fleet_from_uniforms(
     choice = torch.tensor(sizes, device=u.device)
     size = choice[(u[0] * len(sizes)).long().clamp(max=len(sizes) - 1)]  # [...]
     pair = encounters_from_uniforms(cfg, speed, u[1 : 1 + ENCOUNTER_UNIFORMS])
-    ring_u = u[1 + ENCOUNTER_UNIFORMS :].movedim(0, -1)  # [..., 2 + 3 n_max]
+    ring = _ring(cfg, size, n_max, speed, u[1 + ENCOUNTER_UNIFORMS :].movedim(0, -1))
     index = torch.arange(n_max, device=u.device, dtype=u.dtype)
-    spacing = (2 * math.pi / size.to(u.dtype)).unsqueeze(-1)
-    phi0, base_u = ring_u[..., 0:1], ring_u[..., 1:2]
-    jitter_phi = ring_u[..., 2 : 2 + n_max]
-    jitter_r, jitter_psi = ring_u[..., 2 + n_max : 2 + 2 * n_max], ring_u[..., 2 + 2 * n_max :]
-    phi = (-math.pi + 2 * math.pi * phi0) + spacing * index + (2 * jitter_phi - 1) * (spacing / 3)
-    low, high = cfg.r1 + cfg.radius_jitter, cfg.r2 - cfg.radius_jitter
-    radius = low + (high - low) * base_u + (2 * jitter_r - 1) * cfg.radius_jitter
-    position = radius.unsqueeze(-1) * heading_vector(phi)
-    eps = math.radians(cfg.heading_jitter_deg)
-    heading = wrap_to_pi(phi + math.pi + (2 * jitter_psi - 1) * eps)
-    goal = position + (radius + cfg.goal_distance).unsqueeze(-1) * heading_vector(heading)
-    ones = torch.ones_like(radius)
-    ring = {
-        "position": position,
-        "heading": heading,
-        "goal": goal,
-        "speed": speed * ones,
-        "rev_fraction": ones,
-        "radius": radius,
-    }
     present = index < size.unsqueeze(-1)
     two = (size == 2).unsqueeze(-1)
     far = torch.stack((ABSENT_DISTANCE + 1e3 * index, torch.full_like(index, ABSENT_DISTANCE)), -1)
@@ -249,7 +258,7 @@ def mixed_fleet_from_uniforms(
     out["goal"] = torch.where(absent.unsqueeze(-1), far + 1e3, out["goal"])
     out["speed"] = torch.where(absent, speed, out["speed"])
     out["rev_fraction"] = torch.where(absent, 1.0, out["rev_fraction"])
-    out["meeting_point"] = torch.zeros_like(position[..., 0, :])
+    out["meeting_point"] = torch.zeros_like(out["position"][..., 0, :])
     out["encounter"] = torch.where(size == 2, pair["encounter"], 0)
     out["present"] = present
     return out

@@ -348,3 +348,40 @@ def test_fleet_sizes_mix_and_absent_ships_do_not_exist():
 def test_fleet_sizes_must_fit_the_fleet():
     with pytest.raises(ConfigError, match=r"scenario\.fleet_sizes=7"):
         ShipCollisionEnv(2, n_ships=6, fleet_sizes=[2, 7])
+
+
+@pytest.mark.parametrize("sizes", [None, [3, 5]])
+def test_random_ring_bearings_keep_the_minimum_gap(sizes):
+    env = ShipCollisionEnv(
+        500, n_ships=5, ring_bearings="random", ring_min_gap_deg=20.0, fleet_sizes=sizes, seed=0
+    )
+    td = env.reset()
+    pos = td[INFO]["position"]
+    present = td["ships", "present"] if sizes else torch.ones(pos.shape[:2], dtype=torch.bool)
+    bearing = torch.atan2(pos[..., 1], pos[..., 0])
+    for b, p in zip(bearing, present, strict=True):
+        angles = torch.sort(b[p]).values
+        gaps = torch.diff(torch.cat((angles, angles[:1] + 2 * math.pi)))
+        assert float(gaps.min()) >= math.radians(20.0) - 1e-4
+    radius = torch.linalg.vector_norm(pos, dim=-1)[present]
+    assert float(radius.max() - radius.min()) < env.encounter_cfg.r2  # all start around P
+    evenly = ShipCollisionEnv(500, n_ships=5, seed=0).reset()[INFO]["position"]
+    assert not torch.allclose(evenly, pos)
+
+
+def test_random_ring_gaps_must_fit_the_circle():
+    with pytest.raises(ConfigError, match=r"scenario\.ring_min_gap_deg=60"):
+        ShipCollisionEnv(2, n_ships=6, ring_bearings="random", ring_min_gap_deg=60.0)
+
+
+def test_overtaking_goal_gap_separates_the_overtaking_goals():
+    """The paper's geometry puts the overtaking goals (1 − ρ)·30 m ≈ 9–14 m apart; with
+    overtaking_goal_gap = 21 m they are 21 m apart (less the ±1° heading jitter's share)."""
+    only_overtaking = {"weight_head_on": 0.0, "weight_crossing": 0.0}
+    gaps = {}
+    for gap in (None, 21.0):
+        env = ShipCollisionEnv(2000, overtaking_goal_gap=gap, seed=0, **only_overtaking)
+        goal = env.reset()[INFO]["goal"]
+        gaps[gap] = torch.linalg.vector_norm(goal[:, 0] - goal[:, 1], dim=-1)
+    assert 10.0 < float(gaps[None].median()) < 13.0  # 11.6 m on average (docs/scenarios.md)
+    assert float(gaps[21.0].min()) > 20.5
