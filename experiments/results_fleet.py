@@ -23,6 +23,17 @@ def _below(final: dict, limit: str = "below_2L") -> float:
     return final["closest_approach_L"][limit]
 
 
+def _by_encounter(fs: list[dict]) -> str:
+    """Per encounter type, the seeds' mean median closest approach and share below 2 L."""
+    out = []
+    for kind in fs[0]["closest_approach_by_encounter_L"]:
+        rows = [f["closest_approach_by_encounter_L"][kind] for f in fs]
+        median = np.mean([r["median"] for r in rows])
+        below = pct(np.mean([r["below_2L"] for r in rows]))
+        out.append(f"{kind.replace('_', '-')} {median:.2f} L ({below})")
+    return ", ".join(out)
+
+
 def row_f1(runs: list[dict]) -> str:
     """Per run name: success over seeds, collisions, the worst encounter, the share of
     episodes whose closest approach fell below 2 L and its median."""
@@ -39,7 +50,8 @@ def row_f1(runs: list[dict]) -> str:
             f"approach below 2 L in {pct(np.mean([_below(f) for f in fs]))} of episodes (worst "
             f"seed {pct(max(_below(f) for f in fs))}), median "
             f"{np.mean([f['closest_approach_L']['median'] for f in fs]):.2f} L; COLREGs "
-            f"compliance {pct(np.mean([f['colregs_compliance_rate'] for f in fs]))}; "
+            f"compliance {pct(np.mean([f['colregs_compliance_rate'] for f in fs]))}; by "
+            f"encounter, median closest approach (below 2 L): {_by_encounter(fs)}; "
             f"{s['episodes']} episodes each"
         )
     if (RESULTS / "F1_shipped.json").is_file():

@@ -1,0 +1,115 @@
+seed: 0
+device: cpu
+scenario:
+  name: collision
+  n_ships: 6
+  control_dt: 4.0
+  max_steps: 40
+  ship: usv7
+  physics_dt: 1.5
+  compile_kernels: true
+  goal_radius: 10.0
+  r_goal: 10.0
+  lambda_goal: -0.01
+  r1: 45.0
+  r2: 90.0
+  weight_head_on: 1.0
+  weight_crossing: 1.0
+  weight_overtaking: 1.0
+  speed: null
+  overtaken_speed_ratio_min: 0.55
+  overtaken_speed_ratio_max: 0.7
+  goal_distance: 30.0
+  radius_jitter: 4.0
+  bow_crossing_prob: 0.25
+  heading_jitter_deg: 1.0
+  head_on_jitter_deg: 3.0
+  crossing_course_min_deg: 45.0
+  crossing_course_max_deg: 135.0
+  overtaking_course_jitter_deg: 10.0
+  message_dim: 3
+  cooperative: true
+  r_colregs: 0.2
+  turn_threshold_deg: 1.0
+  r_collision: 10.0
+  collision_distance: null
+  end_on_collision: true
+  safe_distance: 2.0
+  r_safe: 0.0
+  frame: ego
+  sensing: ais
+  sensing_k: 3
+  sensing_range: 200.0
+  sensing_position_noise: 0.0
+  sensing_course_noise_deg: 0.0
+  sensing_dropout: 0.0
+  file: null
+  file_fraction: 1.0
+  file_targets: file
+  fleet_sizes:
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+algo:
+  name: maddpg
+  actor_hidden:
+  - 256
+  - 256
+  critic_hidden:
+  - 128
+  - 128
+  lr_actor: 0.0005
+  lr_critic: 0.001
+  batch_size: 512
+  gamma: 0.95
+  tau: 0.01
+  buffer_size: 1000000
+  updates_per_batch: 24
+  warmup_frames: 0
+  share_params: true
+  fleet: true
+  ou_sigma: 0.3
+  ou_theta: 0.15
+  noise_init: 1.0
+  noise_end: 0.1
+  noise_anneal_frames: null
+  grad_clip: 1.0
+  grad_clip_mode: global
+  action_penalty: 0.001
+  logit_penalty: 0.0
+  bit_exploration: ou
+  bit_gradient: straight_through
+  action_head: tanh
+  action_head_groups: null
+  gumbel_eval: softmax
+  gumbel_tau: 1.0
+  gumbel_hard: false
+  gumbel_hard_groups: null
+  gumbel_target: sample
+  signalling: 0.0
+  autocast: bf16
+channel:
+  name: awgn
+  p_e: null
+  snr_db: 10.0
+  sigma2: null
+experiment:
+  frames: 1200000
+  num_envs: 64
+  eval_interval: 50000
+  eval_episodes: 200
+  final_eval_episodes: 1000
+  eval_seed: 10000
+  checkpoint_interval: 50000
+  threads: 1
+  progress: false
+  keep_best: true
+  output_dir: runs/s9/mix6
+  loggers:
+  - tensorboard
+  log_animation: false
+  save_buffer: true
+  keep_checkpoints: 1
+  init_from: runs/s9/fleet2
