@@ -2,12 +2,13 @@
 
     python experiments/fleet_eval.py sizes <policy> --sizes 2,3,4,6,8,10 [--episodes 1000]
     python experiments/fleet_eval.py imazu <policy> [<policy> ...] [--modes file,hold]
+                                     [--file imazu]
 
 ``sizes``: ``python -m marine_rl.evaluate <policy> scenario.n_ships=N`` for every N, into
 ``experiments/results/F3.json``. ``imazu``: ``python -m marine_rl.evaluate <policy>
-scenario.file=imazu scenario.file_targets=<mode>`` per policy and mode, into
-``experiments/results/F2.json`` (entries of other policies kept), and the first policy's
-per-case figure of the first mode as ``figures/F2_imazu.png``.
+scenario.file=<file> scenario.file_targets=<mode>`` per policy and mode, into
+``experiments/results/F2.json`` (other entries kept), and the first policy's per-case figure of
+the first mode as ``figures/F2_<file>.png``.
 """
 
 from __future__ import annotations
@@ -24,14 +25,15 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
 
 
-def evaluate(policy: str, *options: str) -> dict:
-    """The JSON that ``python -m marine_rl.evaluate`` prints last."""
+def evaluate(policy: str, *options: str, figure: str | None = None) -> dict:
+    """The JSON that ``python -m marine_rl.evaluate`` prints last; ``figure``: where to copy
+    the per-case figure it drew (``render=true``)."""
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "marine_rl.evaluate", policy, *options, f"output_dir={out}"]
         done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=True)
-        figure = next(Path(out).glob("cases_*.png"), None)
-        if figure is not None:
-            shutil.copy(figure, RESULTS / "figures" / "F2_imazu.png")
+        drawn = next(Path(out).glob("cases_*.png"), None)
+        if drawn is not None and figure is not None:
+            shutil.copy(drawn, RESULTS / "figures" / figure)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -51,13 +53,19 @@ def sizes(args) -> None:
 def imazu(args) -> None:
     path = RESULTS / "F2.json"
     data = json.loads(path.read_text()) if path.is_file() else {"evaluations": []}
-    fresh = [(p, m) for p in args.policies for m in args.modes.split(",")]
-    data["evaluations"] = [e for e in data["evaluations"] if (e["policy"], e["mode"]) not in fresh]
-    for k, (policy, mode) in enumerate(fresh):
-        options = ["scenario.file=imazu", f"scenario.file_targets={mode}"]
-        summary = evaluate(policy, *options, *(["render=true"] if k == 0 else []))
-        data["evaluations"].append({"policy": policy, "mode": mode, "summary": summary})
-        print(f"{policy} {mode}: {summary['cases_passed']} of {summary['cases_evaluated']}")
+    fresh = [(p, m, args.file) for p in args.policies for m in args.modes.split(",")]
+    data["evaluations"] = [
+        e for e in data["evaluations"] if (e["policy"], e["mode"], e["file"]) not in fresh
+    ]
+    for k, (policy, mode, file) in enumerate(fresh):
+        options = [f"scenario.file={file}", f"scenario.file_targets={mode}"]
+        if k == 0:
+            summary = evaluate(policy, *options, "render=true", figure=f"F2_{file}.png")
+        else:
+            summary = evaluate(policy, *options)
+        entry = {"policy": policy, "mode": mode, "file": file, "summary": summary}
+        data["evaluations"].append(entry)
+        print(f"{policy} {mode} {file}: {summary['cases_passed']} of {summary['cases_evaluated']}")
     path.write_text(json.dumps(data, indent=1) + "\n")
 
 
@@ -68,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", default="2,3,4,6,8,10")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--modes", default="file,hold")
+    parser.add_argument("--file", default="imazu", help="the scenario file (imazu)")
     parser.add_argument("--trained", default="", help="how the policy was trained (F3 row)")
     args = parser.parse_args(argv)
     (RESULTS / "figures").mkdir(parents=True, exist_ok=True)

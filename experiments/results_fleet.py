@@ -78,7 +78,8 @@ def row_f2(data: dict) -> str:
             for r in played
         )
         parts.append(
-            f"**{entry['policy']}**, {MODES[entry['mode']]}: {s['cases_passed']} of {len(played)} "
+            f"**{entry['policy']}** on `{entry['file']}`, {MODES[entry['mode']]}: "
+            f"{s['cases_passed']} of {len(played)} "
             f"played cases passed ({s['cases_total']} in the file; closest approach [L] per "
             f"case, ✗ failed: {closest})"
         )

@@ -11,131 +11,135 @@
 # their variants are imazu_variants.yaml. Cases 5 and 8 coincide in any encoding where every
 # ship arrives at once (the original differs only in timing).
 #
-# Scaled to the hull by ship lengths, to the collision scenario's geometry instead of Imazu's
-# 6 NM (about 35 L): ships start 10 L from P (the sampler starts them 6.4-12.9 L out) and their
-# goals lie 5 L beyond P (the sampler: 30 m = 4.3 L); a slow target starts at 0.7 * 10 L and its
-# goal lies 0.7 * 5 L beyond P, so that it meets P with the others. Speeds are fractions of the
-# cruise speed. Every ship is learned and talks; `scenario.file_targets=hold` makes the targets
-# hold course and stay silent (docs/scenarios.md, "Scenario files").
+# Scaled to the hull by ship lengths: ships start 20 L from P instead of Imazu's 6 NM (about
+# 35 L), so that the trip fits in 60 steps of 4 s at the cruise speed (max_steps below), while
+# the two ships of the shallowest pair (courses 10 degrees apart, cases 6, 12, 14, 17) still
+# start 2 * 20 * sin(5 deg) = 3.5 L apart, outside the 2 L safe passing distance (at 10 L they
+# would start 1.7 L apart, already too close). Goals lie 10 L beyond P (the own ship's goal);
+# a slow target starts at 0.7 * 20 L and its goal lies 0.7 * 10 L beyond P, so that it meets P
+# with the others. Speeds are fractions of the cruise speed. Every ship is learned and talks;
+# `scenario.file_targets=hold` makes the targets hold course and stay silent (docs/scenarios.md,
+# "Scenario files").
 name: imazu
 source: Imazu (1987); encoding of Sawada et al. (2021), Table 4
 units: ship_lengths
 heading_jitter_deg: 0.0
+max_steps: 60  # control steps per episode (the collision scenario's 40 are 189 m at cruise)
 cases:
   - name: "1"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [10.0, 0.0], heading_deg: 180, speed: 1, goal: [-5.0, 0.0]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [20.0, 0.0], heading_deg: 180, speed: 1, goal: [-10.0, 0.0]}
   - name: "2"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
   - name: "3"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [-7.0, 0.0], heading_deg: 0, speed: 0.7, goal: [3.5, 0.0]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [-14.0, 0.0], heading_deg: 0, speed: 0.7, goal: [7.0, 0.0]}
   - name: "4"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [-7.071, -7.071], heading_deg: 45, speed: 1, goal: [3.536, 3.536]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [-14.142, -14.142], heading_deg: 45, speed: 1, goal: [7.071, 7.071]}
   - name: "5"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [10.0, 0.0], heading_deg: 180, speed: 1, goal: [-5.0, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [20.0, 0.0], heading_deg: 180, speed: 1, goal: [-10.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
   - name: "6"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [-9.848, 1.736], heading_deg: -10, speed: 1, goal: [4.924, -0.868]}
-      - {position: [-7.071, 7.071], heading_deg: -45, speed: 1, goal: [3.536, -3.536]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [-19.696, 3.473], heading_deg: -10, speed: 1, goal: [9.848, -1.736]}
+      - {position: [-14.142, 14.142], heading_deg: -45, speed: 1, goal: [7.071, -7.071]}
   - name: "7"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [-7.0, 0.0], heading_deg: 0, speed: 0.7, goal: [3.5, 0.0]}
-      - {position: [-7.071, 7.071], heading_deg: -45, speed: 1, goal: [3.536, -3.536]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [-14.0, 0.0], heading_deg: 0, speed: 0.7, goal: [7.0, 0.0]}
+      - {position: [-14.142, 14.142], heading_deg: -45, speed: 1, goal: [7.071, -7.071]}
   - name: "8"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [10.0, 0.0], heading_deg: 180, speed: 1, goal: [-5.0, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [20.0, 0.0], heading_deg: 180, speed: 1, goal: [-10.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
   - name: "9"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
-      - {position: [-8.66, 5.0], heading_deg: -30, speed: 1, goal: [4.33, -2.5]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
+      - {position: [-17.321, 10.0], heading_deg: -30, speed: 1, goal: [8.66, -5.0]}
   - name: "10"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
-      - {position: [-9.659, -2.588], heading_deg: 15, speed: 1, goal: [4.83, 1.294]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
+      - {position: [-19.319, -5.176], heading_deg: 15, speed: 1, goal: [9.659, 2.588]}
   - name: "11"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [0.0, -10.0], heading_deg: 90, speed: 1, goal: [0.0, 5.0]}
-      - {position: [-8.66, 5.0], heading_deg: -30, speed: 1, goal: [4.33, -2.5]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [0.0, -20.0], heading_deg: 90, speed: 1, goal: [0.0, 10.0]}
+      - {position: [-17.321, 10.0], heading_deg: -30, speed: 1, goal: [8.66, -5.0]}
   - name: "12"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [10.0, 0.0], heading_deg: 180, speed: 1, goal: [-5.0, 0.0]}
-      - {position: [-9.848, -1.736], heading_deg: 10, speed: 1, goal: [4.924, 0.868]}
-      - {position: [-7.071, 7.071], heading_deg: -45, speed: 1, goal: [3.536, -3.536]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [20.0, 0.0], heading_deg: 180, speed: 1, goal: [-10.0, 0.0]}
+      - {position: [-19.696, -3.473], heading_deg: 10, speed: 1, goal: [9.848, 1.736]}
+      - {position: [-14.142, 14.142], heading_deg: -45, speed: 1, goal: [7.071, -7.071]}
   - name: "13"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [10.0, 0.0], heading_deg: 180, speed: 1, goal: [-5.0, 0.0]}
-      - {position: [-9.848, -1.736], heading_deg: 10, speed: 1, goal: [4.924, 0.868]}
-      - {position: [-7.071, -7.071], heading_deg: 45, speed: 1, goal: [3.536, 3.536]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [20.0, 0.0], heading_deg: 180, speed: 1, goal: [-10.0, 0.0]}
+      - {position: [-19.696, -3.473], heading_deg: 10, speed: 1, goal: [9.848, 1.736]}
+      - {position: [-14.142, -14.142], heading_deg: 45, speed: 1, goal: [7.071, 7.071]}
   - name: "14"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
-      - {position: [-9.848, 1.736], heading_deg: -10, speed: 1, goal: [4.924, -0.868]}
-      - {position: [-7.071, 7.071], heading_deg: -45, speed: 1, goal: [3.536, -3.536]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
+      - {position: [-19.696, 3.473], heading_deg: -10, speed: 1, goal: [9.848, -1.736]}
+      - {position: [-14.142, 14.142], heading_deg: -45, speed: 1, goal: [7.071, -7.071]}
   - name: "15"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [-7.0, 0.0], heading_deg: 0, speed: 0.7, goal: [3.5, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
-      - {position: [-7.071, 7.071], heading_deg: -45, speed: 1, goal: [3.536, -3.536]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [-14.0, 0.0], heading_deg: 0, speed: 0.7, goal: [7.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
+      - {position: [-14.142, 14.142], heading_deg: -45, speed: 1, goal: [7.071, -7.071]}
   - name: "16"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [0.0, -10.0], heading_deg: 90, speed: 1, goal: [0.0, 5.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
-      - {position: [-4.95, -4.95], heading_deg: 45, speed: 0.7, goal: [2.475, 2.475]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [0.0, -20.0], heading_deg: 90, speed: 1, goal: [0.0, 10.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
+      - {position: [-9.899, -9.899], heading_deg: 45, speed: 0.7, goal: [4.95, 4.95]}
   - name: "17"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [-7.0, 0.0], heading_deg: 0, speed: 0.7, goal: [3.5, 0.0]}
-      - {position: [-9.848, -1.736], heading_deg: 10, speed: 1, goal: [4.924, 0.868]}
-      - {position: [-7.071, 7.071], heading_deg: -45, speed: 1, goal: [3.536, -3.536]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [-14.0, 0.0], heading_deg: 0, speed: 0.7, goal: [7.0, 0.0]}
+      - {position: [-19.696, -3.473], heading_deg: 10, speed: 1, goal: [9.848, 1.736]}
+      - {position: [-14.142, 14.142], heading_deg: -45, speed: 1, goal: [7.071, -7.071]}
   - name: "18"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [7.071, 7.071], heading_deg: -135, speed: 1, goal: [-3.536, -3.536]}
-      - {position: [-9.659, 2.588], heading_deg: -15, speed: 1, goal: [4.83, -1.294]}
-      - {position: [-8.66, 5.0], heading_deg: -30, speed: 1, goal: [4.33, -2.5]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [14.142, 14.142], heading_deg: -135, speed: 1, goal: [-7.071, -7.071]}
+      - {position: [-19.319, 5.176], heading_deg: -15, speed: 1, goal: [9.659, -2.588]}
+      - {position: [-17.321, 10.0], heading_deg: -30, speed: 1, goal: [8.66, -5.0]}
   - name: "19"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [7.071, 7.071], heading_deg: -135, speed: 1, goal: [-3.536, -3.536]}
-      - {position: [-9.659, -2.588], heading_deg: 15, speed: 1, goal: [4.83, 1.294]}
-      - {position: [-9.659, 2.588], heading_deg: -15, speed: 1, goal: [4.83, -1.294]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [14.142, 14.142], heading_deg: -135, speed: 1, goal: [-7.071, -7.071]}
+      - {position: [-19.319, -5.176], heading_deg: 15, speed: 1, goal: [9.659, 2.588]}
+      - {position: [-19.319, 5.176], heading_deg: -15, speed: 1, goal: [9.659, -2.588]}
   - name: "20"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [-7.0, 0.0], heading_deg: 0, speed: 0.7, goal: [3.5, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
-      - {position: [-9.659, 2.588], heading_deg: -15, speed: 1, goal: [4.83, -1.294]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [-14.0, 0.0], heading_deg: 0, speed: 0.7, goal: [7.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
+      - {position: [-19.319, 5.176], heading_deg: -15, speed: 1, goal: [9.659, -2.588]}
   - name: "21"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
-      - {position: [-9.659, -2.588], heading_deg: 15, speed: 1, goal: [4.83, 1.294]}
-      - {position: [-9.659, 2.588], heading_deg: -15, speed: 1, goal: [4.83, -1.294]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
+      - {position: [-19.319, -5.176], heading_deg: 15, speed: 1, goal: [9.659, 2.588]}
+      - {position: [-19.319, 5.176], heading_deg: -15, speed: 1, goal: [9.659, -2.588]}
   - name: "22"
     ships:
-      - {position: [-10.0, 0.0], heading_deg: 0, speed: 1, goal: [5.0, 0.0]}
-      - {position: [-7.0, 0.0], heading_deg: 0, speed: 0.7, goal: [3.5, 0.0]}
-      - {position: [0.0, 10.0], heading_deg: -90, speed: 1, goal: [0.0, -5.0]}
-      - {position: [-8.66, 5.0], heading_deg: -30, speed: 1, goal: [4.33, -2.5]}
+      - {position: [-20.0, 0.0], heading_deg: 0, speed: 1, goal: [10.0, 0.0]}
+      - {position: [-14.0, 0.0], heading_deg: 0, speed: 0.7, goal: [7.0, 0.0]}
+      - {position: [0.0, 20.0], heading_deg: -90, speed: 1, goal: [0.0, -10.0]}
+      - {position: [-17.321, 10.0], heading_deg: -30, speed: 1, goal: [8.66, -5.0]}

@@ -135,6 +135,8 @@ class ShipCollisionEnv(ShipEnvBase):
             )
             jitter = math.radians(scenario.heading_jitter_deg)
             self._file = (cases, float(cfg.file_fraction), jitter)
+            if scenario.max_steps is not None:  # the episode length the file's cases need
+                self.max_steps = scenario.max_steps
         pid = PIDConfig()
         self.constants = Constants(
             delta_max=self.params.delta_max,

@@ -6,6 +6,7 @@ each case lists its ships with start position, heading, speed, goal, role and wh
     name: imazu
     units: ship_lengths        # or metres: positions, goals and meeting points
     heading_jitter_deg: 0.0    # learned ships start at heading ± this (uniform); 0: exact
+    max_steps: 60              # control steps per episode (optional; the scenario's otherwise)
     cases:
       - name: "1"
         meeting_point: [0, 0]  # where the courses meet (optional; the origin)
@@ -74,6 +75,7 @@ class ScenarioFile:
     cases: tuple[Case, ...]
     heading_jitter_deg: float = 0.0
     source: str = ""
+    max_steps: int | None = None  # the episode length it needs; None: the scenario's
 
     def sizes(self) -> list[int]:
         """The fleet sizes of the cases, ascending, each once."""
@@ -94,7 +96,9 @@ class ScenarioFile:
             )
             for c in self.cases
         )
-        return ScenarioFile(self.name, self.units, cases, self.heading_jitter_deg, self.source)
+        return ScenarioFile(
+            self.name, self.units, cases, self.heading_jitter_deg, self.source, self.max_steps
+        )
 
 
 def _replace(ship: ShipSpec, **changes: Any) -> ShipSpec:
@@ -171,6 +175,11 @@ def parse_scenario_file(data: Any, where: str = "scenario.file") -> ScenarioFile
     jitter = _number(f"{where}.heading_jitter_deg", data.get("heading_jitter_deg", 0.0))
     if not 0.0 <= jitter <= 45.0:
         raise ConfigError(f"{where}.heading_jitter_deg={jitter!r} is out of range: allowed [0, 45]")
+    max_steps = data.get("max_steps")
+    if max_steps is not None and (
+        isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1
+    ):
+        raise ConfigError(f"{where}.max_steps={max_steps!r}: allowed an integer >= 1")
     cases, names = [], set()
     for i, raw in enumerate(data["cases"]):
         at = f"{where}.cases[{i}]"
@@ -193,6 +202,7 @@ def parse_scenario_file(data: Any, where: str = "scenario.file") -> ScenarioFile
         cases=tuple(cases),
         heading_jitter_deg=jitter,
         source=str(data.get("source", "")),
+        max_steps=max_steps,
     )
 
 

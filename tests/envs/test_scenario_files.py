@@ -77,12 +77,23 @@ def test_imazu_cases_follow_the_convention():
     for n in scenario.sizes():
         _, t = case_tensors(scenario, n, L, 1.0)
         own = t["position"][:, 0]
-        assert torch.allclose(own, torch.tensor([-10 * L, 0.0]).expand_as(own))
+        assert torch.allclose(own, torch.tensor([-20 * L, 0.0]).expand_as(own))
         assert torch.all(t["heading"][:, 0] == 0)
-        arrival = 10 * L / 1.0  # s, the own ship's time to P at speed 1
+        arrival = 20 * L / 1.0  # s, the own ship's time to P at speed 1
         at_p = t["position"] + (t["speed"] * arrival).unsqueeze(-1) * heading_vector(t["heading"])
         assert torch.allclose(at_p, torch.zeros_like(at_p), atol=0.01)  # m: 3 decimals of L
         assert {round(v, 6) for v in t["rev_fraction"].flatten().tolist()} <= {1.0, 0.7}
+        # every pair starts outside the 2 L safe passing distance
+        gaps = torch.linalg.vector_norm(
+            t["position"].unsqueeze(-3) - t["position"].unsqueeze(-2), dim=-1
+        )
+        gaps = gaps + torch.eye(n) * 1e9
+        assert float(gaps.min()) > 3 * L
+    assert ShipCollisionEnv(2, file="imazu").max_steps == 60  # the file's episode length
+    compressed = load_scenario_file("imazu_10L")  # the same cases at half the distances
+    assert [c.name for c in compressed.cases] == [c.name for c in scenario.cases]
+    _, small = case_tensors(compressed, 4, L, 1.0)
+    assert torch.allclose(small["position"] * 2, t["position"], atol=0.01)
 
 
 # ---- scripted and silent ships -------------------------------------------------------------------
