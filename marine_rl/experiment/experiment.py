@@ -158,7 +158,11 @@ class Experiment:
                 f"experiment.init_from with algo.name={self.config.algo.name!r}: allowed with "
                 "maddpg or iddpg"
             )
-        self.algo.load_weights(load_checkpoint(find_model(source))["algo"])
+        try:
+            path = find_model(source)
+        except ConfigError as err:
+            raise ConfigError(f"experiment.init_from: {err}") from None
+        self.algo.load_weights(load_checkpoint(path)["algo"])
 
     @classmethod
     def from_overrides(

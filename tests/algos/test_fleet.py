@@ -134,6 +134,8 @@ def test_init_from_starts_a_larger_fleet_from_a_smaller_fleets_policy(tmp_path):
     for key, value in second.algo.loss.state_dict().items():
         assert torch.equal(value, saved[key]), key
     assert second.algo.frames == 0 and len(second.algo.buffer) == 0
+    with pytest.raises(ConfigError, match=r"experiment\.init_from: model '/nonexistent'"):
+        Experiment.from_overrides([*SMOKE, "experiment.init_from=/nonexistent"], tmp_path / "y")
     plain = [a for a in SMOKE if a != "algo.fleet=true"]
     with pytest.raises(ConfigError, match=r"experiment\.init_from: its networks do not fit"):
         Experiment.from_overrides(
