@@ -287,17 +287,36 @@ def x12() -> SimpleNamespace:
             success=mean(fs, "success_rate"),
             distance=mean(fs, "final_distance_mean"),
             rates=", ".join(pct(f["success_rate"]) for f in fs),
+            best=max(f["success_rate"] for f in fs),
             peak=max(s for c in curves for _, s in c),
         )
 
     twin_runs = read("X12_vmas")["runs"]
-    twin = {name: finals(twin_runs, name) for name in ("maddpg_onehot", "mappo")}
+    nstep = ("maddpg_onehot_nstep5", "maddpg_onehot_nstep5_signalling")
+    twin_names = ("maddpg_onehot", "mappo", *nstep)
+    twin = {name: finals(twin_runs, name) for name in twin_names}
     diagnosis = read("X12_diagnosis")
     coded: dict[str, list[bool]] = defaultdict(list)  # per run name, per seed
     for d in diagnosis["runs"]:
         coded[Path(d["policy"]).name.rsplit("_s", 1)[0]].append(_is_code(d["words_by_goal"]))
+    transcribed = [r for r in read("X12_reference")["runs"] if r["physics"] == "mpe2"]
+    sampled = [r["final"]["sample"] for r in transcribed]
+    measured = [(r["seed"], r["final"]["sample"]) for r in transcribed]
+    measured = [(seed, f) for seed, f in measured if "openai_episode_reward" in f]
     return SimpleNamespace(
+        transcription=SimpleNamespace(
+            seeds=len(sampled),
+            success=mean(sampled, "reach"),
+            distance=mean(sampled, "final_distance"),
+            rates=", ".join(pct(f["reach"]) for f in sampled),
+            measured=", ".join(str(seed) for seed, _ in measured),
+            nearest=", ".join(pct(f["nearest_is_goal"]) for _, f in measured),
+            rewards=", ".join(
+                f"{f['openai_episode_reward']:.0f}".replace("-", "−") for _, f in measured
+            ),
+        ),
         onehot=group("maddpg_onehot"),
+        nstep=group("maddpg_onehot_nstep5_signalling"),
         signalling=group("maddpg_onehot_signalling"),
         reference=group("maddpg_reference"),
         mappo=group("mappo"),

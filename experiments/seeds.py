@@ -6,7 +6,8 @@
 Each (algo, seed) is one ``python -m marine_rl.train`` run on the defaults (plus ``--set``
 overrides) in ``runs/<experiment>/<algo>[_<channel>]_s<seed>``; a run that already has its
 ``eval.json`` is not trained again, and an interrupted one resumes from its checkpoint. ``--jobs``
-runs that many at once (one torch thread each). The collected file
+runs that many at once, each with its share of the cores as torch threads
+(``experiment.threads``, unless ``--set`` gives it). The collected file
 ``experiments/results/<experiment>.json`` holds per run the final 1000-episode evaluation, the
 200-episode evaluation curve from TensorBoard and, with ``experiment.keep_best=true``, the
 best-evaluated policy's score on the final episodes; ``experiments/make_results.py`` summarises it.
@@ -23,6 +24,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from marine_rl.config.run import default_threads
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "results"
@@ -76,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
             overrides = [f"+scenario={args.scenario}", f"+algo={algo}", f"seed={seed}"]
             overrides += [f"+channel={args.channel}"] if args.channel else []
             overrides += args.set
+            if not any(o.startswith("experiment.threads=") for o in args.set):
+                overrides.append(f"experiment.threads={default_threads(args.jobs)}")
             run_dir = args.runs / args.experiment / f"{name}_s{seed}"
             jobs.append((name, algo, seed, run_dir, overrides))
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:

@@ -35,6 +35,7 @@ TRAIN = [
     (["algo.tau=0"], "algo.tau"),
     (["algo.lr_actor=-1"], "algo.lr_actor"),
     (["algo.batch_size=0"], "algo.batch_size"),
+    (["algo.n_steps=0"], "algo.n_steps"),
     (["algo.buffer_size=1e12", "experiment.frames=1e12"], "algo.buffer_size"),
     (["algo.bit_exploration=foo"], "algo.bit_exploration"),
     (["algo.actor_hidden=[]"], "algo.actor_hidden"),

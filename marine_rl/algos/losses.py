@@ -6,7 +6,8 @@ bootstrapped. :class:`MADDPGLoss` is the small TorchRL ``LossModule`` that close
 
 - target: y_g = r_g + γ (1 − terminated) Q′_g(o′, μ′_1(o′_1), …, μ′_G(o′_G)) — every group's
   *target* actor acts at s′ (a Gumbel-softmax head with a fresh sample, as openai/maddpg, or
-  its mode: ``GumbelSoftmaxHead.target_action``);
+  its mode: ``GumbelSoftmaxHead.target_action``); n-step transitions
+  (:mod:`marine_rl.algos.nstep`) bring their own discount γ^m in ``("next", "discount")``;
 - critic loss: (Q_g(o, a) − y_g)², with all actions from the batch;
 - actor loss: −Q_g(o, a_{−g}, μ_g(o_g)): the other groups' actions come from the batch; a
   Gumbel-softmax head differentiates through a fresh relaxed sample.
@@ -39,6 +40,7 @@ from torchrl.objectives import LossModule
 
 from marine_rl.algos.fleet import FleetCritic
 from marine_rl.algos.networks import JointCritic
+from marine_rl.algos.nstep import DISCOUNT_KEY
 
 Layers = list[tuple[torch.Tensor, torch.Tensor]]
 AUTOCAST = {"none": None, "bf16": torch.bfloat16}  # MADDPGConfig.autocast → compute dtype
@@ -242,6 +244,9 @@ class MADDPGLoss(LossModule):
                 not_term = 1.0 - tensordict.get(("next", "terminated")).to(
                     torch.get_default_dtype()
                 )
+                # γ (1 − terminated); n-step transitions bring their own γ^m
+                discount = tensordict.get(DISCOUNT_KEY, None)
+                bootstrap = (self.gamma if discount is None else discount) * not_term
                 x_next = self._critic_inputs(nxt)
             x_now = self._critic_inputs(now)
             for g in self.groups:
@@ -250,7 +255,7 @@ class MADDPGLoss(LossModule):
                 reward = tensordict.get(("next", g, "reward"))
                 with torch.no_grad():
                     q_next = self._q(g, x_next[g], f"target_critic_{g}")
-                    y = reward + self.gamma * not_term.unsqueeze(-1) * q_next
+                    y = reward + bootstrap.unsqueeze(-1) * q_next
                 q = self._q(g, x_now[g], f"critic_{g}")
                 out[f"loss_value_{g}"] = _mean((q - y).pow(2), weight)
                 out[f"q_{g}"] = q.detach().mean()

@@ -22,6 +22,7 @@ from torchrl.objectives import SoftUpdate
 from marine_rl.algos.fleet import FleetLayout, make_fleet_actor, make_fleet_critic
 from marine_rl.algos.losses import AUTOCAST, MADDPGLoss
 from marine_rl.algos.networks import action_head, group_dims, make_actor, make_critic
+from marine_rl.algos.nstep import DISCOUNT_KEY, n_step_transitions
 from marine_rl.config.algo import MADDPGConfig
 from marine_rl.errors import ConfigError
 
@@ -271,7 +272,8 @@ class MADDPG:
             obs = [(g, "observation")] + ([(g, "message_in")] if d["message"] else [])
             obs += [(g, "present")] if (g, "present") in self._observed else []
             keys += obs + [(g, "action"), ("next", g, "reward")] + [("next", *k) for k in obs]
-        return [*keys, ("next", "terminated")]
+        keys.append(("next", "terminated"))
+        return [*keys, DISCOUNT_KEY] if self.cfg.n_steps > 1 else keys
 
     def sample(self) -> TensorDictBase:
         """A batch as ``buffer.sample()`` draws it (its sampler, the same random rows), each
@@ -285,6 +287,15 @@ class MADDPG:
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """Store ``batch`` and run ``updates_per_batch`` gradient steps; return mean losses."""
+        if self.cfg.n_steps > 1:
+            stored = [k for k in self.keys if k != DISCOUNT_KEY]
+            batch = n_step_transitions(
+                batch.select(*stored, ("next", "done")),
+                self.cfg.n_steps,
+                self.cfg.gamma,
+                reward_keys=[k for k in stored if k[-1] == "reward"],
+                next_keys=[k for k in stored if k[0] == "next" and k[-1] != "reward"],
+            )
         self.buffer.extend(batch.select(*self.keys).reshape(-1))
         self.frames += batch.numel()
         for noise in self.noise.values():

@@ -41,6 +41,9 @@ class MADDPGConfig(AlgoConfig):
     buffer_size: int = param(1_000_000, 1)  # replay buffer capacity [transitions]
     updates_per_batch: int | None = param(None, 1)  # gradient steps per collected batch
     warmup_frames: int = param(0, 0)  # frames collected before the first update
+    # n-step TD targets: rewards summed over up to n steps of an episode, bootstrapped with
+    # γ^m at the state m ≤ n steps on (marine_rl.algos.nstep); 1: one-step targets
+    n_steps: int = param(1, 1)
     share_params: bool = True  # one actor (and critic) per group, shared by its agents
     # fleet networks (marine_rl.algos.fleet, collision, maddpg): shared-weight set encoders of
     # the received messages and sensed ships, so one policy runs any number of ships

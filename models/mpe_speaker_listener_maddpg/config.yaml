@@ -1,4 +1,4 @@
-seed: 0
+seed: 4
 device: cpu
 scenario:
   name: mpe_speaker_listener
@@ -22,7 +22,9 @@ algo:
   buffer_size: 1000000
   updates_per_batch: 10
   warmup_frames: 25600
+  n_steps: 5
   share_params: true
+  fleet: false
   ou_sigma: 0.5
   ou_theta: 0.15
   noise_init: 1.0
@@ -39,7 +41,9 @@ algo:
   gumbel_eval: softmax
   gumbel_tau: 1.0
   gumbel_hard: true
+  gumbel_hard_groups: null
   gumbel_target: sample
+  signalling: 1.0
   autocast: none
 channel: null
 experiment:
@@ -53,9 +57,10 @@ experiment:
   threads: 1
   progress: false
   keep_best: false
-  output_dir: /work/main/runs/X12/maddpg_onehot_s0
+  output_dir: /work/main/runs/X12/maddpg_onehot_nstep5_signalling_s4
   loggers:
   - tensorboard
   log_animation: false
   save_buffer: true
   keep_checkpoints: 1
+  init_from: null

@@ -211,11 +211,18 @@ def test_reference_preset_composes_the_openai_hyperparameters():
     assert (a.gumbel_hard, a.gumbel_eval, a.gumbel_target) == (False, "sample", "sample")
 
 
+SPEAKER_LISTENER = ["+scenario=mpe_speaker_listener", "scenario.listener_action=mpe"]
+
+
+def _presets(base: str, preset: str):
+    """Two algo presets on speaker–listener and the fields in which the second differs."""
+    a = compose_run([*SPEAKER_LISTENER, f"+algo={base}"]).algo
+    b = compose_run([*SPEAKER_LISTENER, f"+algo={preset}"]).algo
+    return b, {k for k, v in vars(b).items() if getattr(a, k) != v}
+
+
 def test_onehot_preset_is_the_reference_with_one_hot_actions():
-    base = ["+scenario=mpe_speaker_listener", "scenario.listener_action=mpe"]
-    reference = compose_run([*base, "+algo=maddpg_reference"]).algo
-    onehot = compose_run([*base, "+algo=maddpg_onehot"]).algo
-    changed = {k for k, v in vars(onehot).items() if getattr(reference, k) != v}
+    onehot, changed = _presets("maddpg_reference", "maddpg_onehot")
     assert changed == {"gumbel_hard", "gumbel_eval"}
     assert (onehot.gumbel_hard, onehot.gumbel_eval) == (True, "softmax")
     algo, env = _algo(**{k: v for k, v in vars(onehot).items() if k != "name"})
@@ -224,6 +231,16 @@ def test_onehot_preset_is_the_reference_with_one_hot_actions():
     for g in ("speaker", "listener"):  # the env, and so the buffer, gets one-hots
         p = (td.get((g, "action")) + 1) / 2
         torch.testing.assert_close(p, (p > 0.5).float(), atol=1e-6, rtol=0)
+
+
+def test_comm_preset_is_the_onehot_one_with_n_step_targets_and_signalling():
+    comm, changed = _presets("maddpg_onehot", "maddpg_comm")
+    assert changed == {"n_steps", "signalling"}
+    assert (comm.n_steps, comm.signalling) == (5, 1.0)
+    # the X12 runs' overrides give the same config
+    overrides = ["+algo=maddpg_onehot", "algo.n_steps=5", "algo.signalling=1.0"]
+    runs = compose_run([*SPEAKER_LISTENER, *overrides])
+    assert vars(runs.algo) == vars(comm)
 
 
 def test_signalling_information_is_the_batch_mutual_information():
