@@ -213,7 +213,8 @@ def main() -> None:
     if args.collect:
         collect(args.collect, args.final_episodes)
         return
-    assert 100 % args.envs == 0, "--envs must divide 100 (one update per 100 env steps)"
+    if args.envs < 1 or 100 % args.envs:
+        ap.error(f"--envs={args.envs}: allowed a divisor of 100 (one update per 100 env steps)")
     torch.manual_seed(args.seed)
     torch.set_num_threads(1)
 
