@@ -262,9 +262,18 @@ def x11() -> SimpleNamespace:
 
 
 def _reached(runs: list[dict], level: float) -> str:
-    """When the runs' training-time evaluations first reach ``level``: frames, per seed."""
-    frames = [next((f for f, s in r["curve"] if s >= level), None) for r in runs]
-    return ", ".join("not reached" if f is None else f"{f / 1e3:.0f}k frames" for f in frames)
+    """When the runs' training-time evaluations first reach ``level``, per seed: frames, and
+    the wall clock where the run's file has it (``curve_seconds``)."""
+    out = []
+    for r in runs:
+        i = next((i for i, (_, s) in enumerate(r["curve"]) if s >= level), None)
+        if i is None:
+            out.append("not reached")
+            continue
+        seconds = r.get("curve_seconds")
+        clock = f" ({seconds[i] / 60:.1f} min)" if seconds else ""
+        out.append(f"{r['curve'][i][0] / 1e3:.0f}k frames{clock}")
+    return ", ".join(out)
 
 
 def _is_code(words_by_goal: list[list[int]]) -> bool:
@@ -293,7 +302,7 @@ def x12() -> SimpleNamespace:
 
     twin_runs = read("X12_vmas")["runs"]
     nstep = ("maddpg_onehot_nstep5", "maddpg_onehot_nstep5_signalling")
-    twin_names = ("maddpg_onehot", "mappo", *nstep)
+    twin_names = ("maddpg_onehot", "mappo", *nstep, "maddpg_comm")
     twin = {name: finals(twin_runs, name) for name in twin_names}
     diagnosis = read("X12_diagnosis")
     coded: dict[str, list[bool]] = defaultdict(list)  # per run name, per seed
@@ -317,6 +326,8 @@ def x12() -> SimpleNamespace:
         ),
         onehot=group("maddpg_onehot"),
         nstep=group("maddpg_onehot_nstep5_signalling"),
+        comm=group("maddpg_comm"),
+        comm_to_80=_reached([r for r in runs if r["name"] == "maddpg_comm"], TWIN_REACH),
         signalling=group("maddpg_onehot_signalling"),
         reference=group("maddpg_reference"),
         mappo=group("mappo"),

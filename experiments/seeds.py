@@ -47,6 +47,17 @@ def curve(run_dir: Path, tag: str = "eval/success_rate") -> list[list[float]]:
     return [[e.step, e.value] for e in events.Scalars(tag)]
 
 
+def curve_seconds(run_dir: Path, tag: str = "eval/success_rate") -> list[float]:
+    """Wall clock [s] at each point of :func:`curve`, from the run's first logged scalar."""
+    events = EventAccumulator(str(run_dir / "tb"), size_guidance={"scalars": 0})
+    events.Reload()
+    tags = events.Tags()["scalars"]
+    if tag not in tags:
+        return []
+    start = min(events.Scalars(t)[0].wall_time for t in tags)
+    return [round(e.wall_time - start, 1) for e in events.Scalars(tag)]
+
+
 def train_one(run_dir: Path, overrides: list[str], log: Path) -> int:
     """Train (or resume) one run in a subprocess; return its exit status."""
     if (run_dir / "eval.json").is_file():
@@ -108,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
                 "overrides": overrides,
                 "final": json.loads((run_dir / "eval.json").read_text()),
                 "curve": curve(run_dir),
+                "curve_seconds": curve_seconds(run_dir),
             }
         )
         if (run_dir / "eval_best.json").is_file():  # experiment.keep_best=true

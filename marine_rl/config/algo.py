@@ -89,8 +89,10 @@ class MADDPGConfig(AlgoConfig):
     # keeps a speaker from saying one word for every goal before anyone listens
     signalling: float = param(0.0, 0.0)
     # the networks' matrix products in float32 ("none") or bfloat16 ("bf16", AMX on recent x86
-    # CPUs): faster updates of wide networks, losses within ~0.5% of float32 (docs/training.md)
-    autocast: str | None = param(None, choices=("none", "bf16"))
+    # CPUs): faster updates of wide networks, losses within ~0.5% of float32 (docs/training.md);
+    # "auto": bf16 where the device multiplies bf16 in hardware (marine_rl.accel.native_bf16),
+    # else none, resolved when the run starts (its config.yaml keeps the answer)
+    autocast: str | None = param(None, choices=("none", "bf16", "auto"))
 
     def check(self, prefix: str = "algo.") -> None:
         """Hidden widths: a non-empty list; head groups: a non-empty list or null."""

@@ -52,7 +52,9 @@ _MADDPG_COLLISION = {
     "updates_per_batch": 64,
     "ou_sigma": 0.3,
     "logit_penalty": 0.0,
-    "autocast": "bf16",  # 1.5x float32 updates/s on 1 thread, even on 2; same 5-seed success
+    # bf16 on AMX CPUs: 1.5x float32 updates/s on 1 thread, even on 2; same 5-seed success.
+    # Without AMX it is emulated, 10x slower: float32 there
+    "autocast": "auto",
 }
 
 

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+from marine_rl.accel import native_bf16
 from marine_rl.config.channel import ChannelConfig
 from marine_rl.config.registry import ALGORITHMS, SCENARIOS, get_algorithm, get_scenario
 from marine_rl.config.schema import from_mapping, param, validate
@@ -170,6 +171,8 @@ def build_run_config(raw: Mapping[str, Any]) -> RunConfig:
     device = raw.get("device", "cpu")
     if not isinstance(device, str) or not (device == "cpu" or device.startswith("cuda")):
         raise ConfigError(f"device={device!r}: choose cpu or cuda[:index]")
+    if getattr(algo, "autocast", None) == "auto":
+        algo = replace(algo, autocast="bf16" if native_bf16(device) else "none")
     experiment = from_mapping(ExperimentConfig, dict(raw.get("experiment") or {}), "experiment.")
     experiment = replace(
         experiment,

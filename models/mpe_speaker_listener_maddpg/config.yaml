@@ -1,4 +1,4 @@
-seed: 4
+seed: 0
 device: cpu
 scenario:
   name: mpe_speaker_listener
@@ -19,7 +19,7 @@ algo:
   batch_size: 1024
   gamma: 0.95
   tau: 0.01
-  buffer_size: 1000000
+  buffer_size: 200000
   updates_per_batch: 10
   warmup_frames: 25600
   n_steps: 5
@@ -57,7 +57,7 @@ experiment:
   threads: 1
   progress: false
   keep_best: false
-  output_dir: /work/main/runs/X12/maddpg_onehot_nstep5_signalling_s4
+  output_dir: /work/main/runs/X12/maddpg_comm_s0
   loggers:
   - tensorboard
   log_animation: false

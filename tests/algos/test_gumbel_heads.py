@@ -233,13 +233,13 @@ def test_onehot_preset_is_the_reference_with_one_hot_actions():
         torch.testing.assert_close(p, (p > 0.5).float(), atol=1e-6, rtol=0)
 
 
-def test_comm_preset_is_the_onehot_one_with_n_step_targets_and_signalling():
+def test_comm_preset_is_the_onehot_one_with_n_step_targets_signalling_and_a_short_buffer():
     comm, changed = _presets("maddpg_onehot", "maddpg_comm")
-    assert changed == {"n_steps", "signalling"}
-    assert (comm.n_steps, comm.signalling) == (5, 1.0)
-    # the X12 runs' overrides give the same config
+    assert changed == {"n_steps", "signalling", "buffer_size"}
+    assert (comm.n_steps, comm.signalling, comm.buffer_size) == (5, 1.0, 200_000)
+    # session 10's X12 runs (maddpg_onehot_nstep5_signalling) are the preset with openai's buffer
     overrides = ["+algo=maddpg_onehot", "algo.n_steps=5", "algo.signalling=1.0"]
-    runs = compose_run([*SPEAKER_LISTENER, *overrides])
+    runs = compose_run([*SPEAKER_LISTENER, *overrides, "algo.buffer_size=200000"])
     assert vars(runs.algo) == vars(comm)
 
 

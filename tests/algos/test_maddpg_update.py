@@ -167,14 +167,22 @@ def test_sample_draws_what_the_buffer_draws():
         assert torch.equal(got.get(key), expected.get(key)), key
 
 
-def _autocast(scenario: str) -> str:
-    raw = {"scenario": {"name": scenario}, "algo": {"name": "maddpg"}}
+def _autocast(scenario: str, **algo) -> str:
+    raw = {"scenario": {"name": scenario}, "algo": {"name": "maddpg", **algo}}
     return build_run_config(raw).algo.autocast
 
 
-def test_bf16_is_the_collision_default_and_older_runs_keep_float32():
-    assert _autocast("collision") == "bf16" and _autocast("navigation") == "none"
+@pytest.mark.parametrize("amx", [True, False])
+def test_collision_runs_bf16_where_the_cpu_has_it_and_older_runs_keep_float32(monkeypatch, amx):
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: amx)
+    assert _autocast("collision") == ("bf16" if amx else "none")
+    assert _autocast("collision", autocast="auto") == ("bf16" if amx else "none")
+    assert _autocast("collision", autocast="bf16") == "bf16"  # asked for: kept
+    assert _autocast("navigation") == "none"
+    cuda = {"scenario": {"name": "collision"}, "algo": {"name": "maddpg"}, "device": "cuda"}
+    assert build_run_config(cuda).algo.autocast == "none"
     saved = build_run_config({"scenario": {"name": "collision"}, "algo": {"name": "iddpg"}})
     raw = saved.to_dict()
+    assert raw["algo"]["autocast"] in ("bf16", "none")  # resolved before it is saved
     del raw["algo"]["autocast"]  # a run saved before the field existed ran in float32
     assert build_run_config(upgrade_saved(raw)).algo.autocast == "none"
