@@ -7,9 +7,6 @@ impossible (no C++ compiler, a device without a backend) the first call warns on
 function runs eagerly: the same results within float tolerance
 (``tests/dynamics/test_compiled.py``).
 ``MARINE_RL_COMPILE=0`` turns compilation off for the whole process.
-
-:func:`native_bf16` says whether a device multiplies bfloat16 matrices in hardware, which
-decides ``algo.autocast: auto``.
 """
 
 from __future__ import annotations
@@ -65,15 +62,3 @@ def compiled(fn: F, *, cpp_wrapper: bool = False) -> F:
         return fn(*args, **kwargs)
 
     return call
-
-
-def native_bf16(device: str) -> bool:
-    """Whether bfloat16 matrix products on ``device`` run in hardware: a CPU with AMX tiles
-    (recent Xeons), where bf16 autocast made the collision update 1.5–2.2× faster. Elsewhere
-    (AVX2 CPUs, e.g. AMD EPYC without AVX512-BF16) oneDNN emulates them: a 512 × 256 by 256 × 256
-    product took 49 ms in bf16 against 0.76 ms in float32. CUDA devices answer False: bf16 was
-    not measured there."""
-    if not device.startswith("cpu"):
-        return False
-    amx = getattr(torch.cpu, "_is_amx_tile_supported", None)
-    return bool(amx and amx())

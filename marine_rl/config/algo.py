@@ -90,7 +90,7 @@ class MADDPGConfig(AlgoConfig):
     signalling: float = param(0.0, 0.0)
     # the networks' matrix products in float32 ("none") or bfloat16 ("bf16", AMX on recent x86
     # CPUs): faster updates of wide networks, losses within ~0.5% of float32 (docs/training.md);
-    # "auto": bf16 where the device multiplies bf16 in hardware (marine_rl.accel.native_bf16),
+    # "auto": bf16 where the device multiplies bf16 in hardware (marine_rl.config.run.native_bf16),
     # else none, resolved when the run starts (its config.yaml keeps the answer)
     autocast: str | None = param(None, choices=("none", "bf16", "auto"))
 

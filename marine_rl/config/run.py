@@ -14,7 +14,6 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
-from marine_rl.accel import native_bf16
 from marine_rl.config.channel import ChannelConfig
 from marine_rl.config.registry import ALGORITHMS, SCENARIOS, get_algorithm, get_scenario
 from marine_rl.config.schema import from_mapping, param, validate
@@ -52,6 +51,26 @@ def default_threads(parallel_jobs: int = 1) -> int:
     at most 2 (beyond that these small networks gain nothing)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return max(1, min(2, (cores or 1) // max(1, parallel_jobs)))
+
+
+def cpu_flags() -> set[str]:
+    """The CPU's feature flags from ``/proc/cpuinfo`` (Linux; elsewhere none)."""
+    try:
+        with open("/proc/cpuinfo") as info:
+            line = next((x for x in info if x.startswith("flags")), "")
+    except OSError:
+        return set()
+    return set(line.partition(":")[2].split())
+
+
+def native_bf16(device: str) -> bool:
+    """Whether bfloat16 matrix products on ``device`` run in hardware: a CPU with AMX tiles
+    (recent Xeons, the flag ``amx_tile``; torch's ``torch.cpu._is_amx_tile_supported``),
+    where bf16 autocast made the collision update 1.5–2.2× faster. Elsewhere (AVX2 CPUs, e.g.
+    an AMD EPYC without AVX512-BF16) oneDNN emulates them: a 512 × 256 by 256 × 256 product took
+    49 ms in bf16 against 0.76 ms in float32. CUDA: False, bf16 was not measured there. Read
+    without torch, so that ``--cfg job`` resolves ``algo.autocast: auto`` before torch loads."""
+    return device.startswith("cpu") and "amx_tile" in cpu_flags()
 
 
 def upgrade_saved(raw: Mapping[str, Any]) -> dict[str, Any]:

@@ -12,7 +12,7 @@ from torchrl.objectives import SoftUpdate
 
 from marine_rl.algos import MADDPG
 from marine_rl.algos.maddpg import AnnealedOU
-from marine_rl.config.run import build_run_config, upgrade_saved
+from marine_rl.config.run import build_run_config, native_bf16, upgrade_saved
 from marine_rl.envs import make_env
 
 
@@ -172,9 +172,16 @@ def _autocast(scenario: str, **algo) -> str:
     return build_run_config(raw).algo.autocast
 
 
+def test_native_bf16_reads_what_torch_reads():
+    amx = getattr(torch.cpu, "_is_amx_tile_supported", None)
+    assert native_bf16("cpu") == bool(amx and amx())
+    assert not native_bf16("cuda:0")
+
+
 @pytest.mark.parametrize("amx", [True, False])
 def test_collision_runs_bf16_where_the_cpu_has_it_and_older_runs_keep_float32(monkeypatch, amx):
-    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: amx)
+    flags = {"avx2", "amx_tile", "amx_bf16"} if amx else {"avx2"}
+    monkeypatch.setattr("marine_rl.config.run.cpu_flags", lambda: flags)
     assert _autocast("collision") == ("bf16" if amx else "none")
     assert _autocast("collision", autocast="auto") == ("bf16" if amx else "none")
     assert _autocast("collision", autocast="bf16") == "bf16"  # asked for: kept
