@@ -38,24 +38,17 @@ def _seeds(text: str) -> list[int]:
     return [int(s) for s in text.split(",")]
 
 
-def curve(run_dir: Path, tag: str = "eval/success_rate") -> list[list[float]]:
-    """``[[frames, value], ...]`` of one TensorBoard scalar of a run."""
-    events = EventAccumulator(str(run_dir / "tb"), size_guidance={"scalars": 0})
-    events.Reload()
-    if tag not in events.Tags()["scalars"]:
-        return []
-    return [[e.step, e.value] for e in events.Scalars(tag)]
-
-
-def curve_seconds(run_dir: Path, tag: str = "eval/success_rate") -> list[float]:
-    """Wall clock [s] at each point of :func:`curve`, from the run's first logged scalar."""
+def curve(run_dir: Path, tag: str = "eval/success_rate") -> tuple[list[list[float]], list[float]]:
+    """``[[frames, value], ...]`` of one TensorBoard scalar of a run, and the wall clock [s] at
+    each point, counted from the run's first logged scalar."""
     events = EventAccumulator(str(run_dir / "tb"), size_guidance={"scalars": 0})
     events.Reload()
     tags = events.Tags()["scalars"]
     if tag not in tags:
-        return []
+        return [], []
     start = min(events.Scalars(t)[0].wall_time for t in tags)
-    return [round(e.wall_time - start, 1) for e in events.Scalars(tag)]
+    points = events.Scalars(tag)
+    return [[e.step, e.value] for e in points], [round(e.wall_time - start, 1) for e in points]
 
 
 def train_one(run_dir: Path, overrides: list[str], log: Path) -> int:
@@ -109,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     fresh = {(name, seed) for name, _, seed, _, _ in jobs}
     collected["runs"] = [r for r in collected["runs"] if (r["name"], r["seed"]) not in fresh]
     for name, algo, seed, run_dir, overrides in jobs:
+        points, seconds = curve(run_dir)
         collected["runs"].append(
             {
                 "name": name,
@@ -118,8 +112,8 @@ def main(argv: list[str] | None = None) -> int:
                 "channel": args.channel,
                 "overrides": overrides,
                 "final": json.loads((run_dir / "eval.json").read_text()),
-                "curve": curve(run_dir),
-                "curve_seconds": curve_seconds(run_dir),
+                "curve": points,
+                "curve_seconds": seconds,
             }
         )
         if (run_dir / "eval_best.json").is_file():  # experiment.keep_best=true
