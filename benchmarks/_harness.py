@@ -20,6 +20,7 @@ from pathlib import Path
 
 import torch
 
+from marine_rl.config.run import cpu_flags
 from marine_rl.errors import ConfigError, check_device, check_output_dir
 
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
@@ -305,6 +306,10 @@ class Timer:
 # Machine info and result files
 
 
+#: /proc/cpuinfo flags recorded beside the CPU model: AVX2 / AVX-512 widths, bf16 dot products, AMX
+VECTOR_FLAGS = frozenset({"avx2", "avx512f", "avx512_bf16", "avx512_vnni", "amx_tile", "amx_bf16"})
+
+
 def cpu_model() -> str:
     """The CPU's model name from /proc/cpuinfo, else ``platform.processor()``."""
     try:
@@ -332,6 +337,8 @@ def machine_info(device: torch.device, dtype: str, **extra: object) -> dict[str,
         "platform": platform.platform(),
         "cpu_model": cpu_model(),
         "cpu_count": os.cpu_count(),
+        # the vector units that set the float32 / bf16 matmul speed (autocast "auto" reads amx_tile)
+        "cpu_vector_flags": sorted(cpu_flags() & VECTOR_FLAGS),
         "load_average_1min_at_start": round(os.getloadavg()[0], 2),
         "torch_threads": torch.get_num_threads(),
         "device": str(device),
