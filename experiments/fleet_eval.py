@@ -1,14 +1,19 @@
-"""Collect the fleet evaluations of RESULTS.md's F2 and F3 rows.
+"""Collect the fleet evaluations of RESULTS.md's F2, F3 and F4 rows.
 
     python experiments/fleet_eval.py sizes <policy> --sizes 2,3,4,6,8,10 [--episodes 1000]
     python experiments/fleet_eval.py imazu <policy> [<policy> ...] [--modes file,hold]
                                      [--file imazu]
+    python experiments/fleet_eval.py safety <policy> [<policy> ...] --sizes 2,4,8
+                                     [--episodes 2000] [--file imazu] [--modes file,hold]
 
 ``sizes``: ``python -m marine_rl.evaluate <policy> scenario.n_ships=N`` for every N, into
 ``experiments/results/F3.json``. ``imazu``: ``python -m marine_rl.evaluate <policy>
 scenario.file=<file> scenario.file_targets=<mode>`` per policy and mode, into
 ``experiments/results/F2.json`` (other entries kept), and the first policy's per-case figure of
-the first mode as ``figures/F2_<file>.png``.
+the first mode as ``figures/F2_<file>.png``. ``safety``: each policy at each size (those it can
+play) and, with ``--file``, on the file in each mode, without and with the runtime safety filter
+(``safety=rudder``, :mod:`marine_rl.maritime.safety`), into ``experiments/results/F4.json``
+(other entries kept).
 """
 
 from __future__ import annotations
@@ -69,18 +74,42 @@ def imazu(args) -> None:
     path.write_text(json.dumps(data, indent=1) + "\n")
 
 
+def safety(args) -> None:
+    path = RESULTS / "F4.json"
+    data = json.loads(path.read_text()) if path.is_file() else {"evaluations": []}
+    settings = [f"scenario.n_ships={n}" for n in args.sizes.split(",") if n]
+    if args.file:
+        settings += [
+            f"scenario.file={args.file} scenario.file_targets={m}" for m in args.modes.split(",")
+        ]
+    fresh = {(p, s) for p in args.policies for s in settings}
+    data["evaluations"] = [
+        e for e in data["evaluations"] if (e["policy"], e["setting"]) not in fresh
+    ]
+    for policy in args.policies:
+        for setting in settings:
+            episodes = [] if "file=" in setting else [f"episodes={args.episodes}"]
+            entry = {"policy": policy, "setting": setting}
+            for filter_ in ("none", "rudder"):
+                options = [*setting.split(), *episodes, f"safety={filter_}"]
+                entry[filter_] = evaluate(policy, *options)
+            data["evaluations"].append(entry)
+            print(f"{policy} {setting}: done")
+    path.write_text(json.dumps(data, indent=1) + "\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=("sizes", "imazu"))
+    parser.add_argument("what", choices=("sizes", "imazu", "safety"))
     parser.add_argument("policies", nargs="+")
     parser.add_argument("--sizes", default="2,3,4,6,8,10")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--modes", default="file,hold")
-    parser.add_argument("--file", default="imazu", help="the scenario file (imazu)")
+    parser.add_argument("--file", default="imazu", help="the scenario file (imazu; '' none)")
     parser.add_argument("--trained", default="", help="how the policy was trained (F3 row)")
     args = parser.parse_args(argv)
     (RESULTS / "figures").mkdir(parents=True, exist_ok=True)
-    (sizes if args.what == "sizes" else imazu)(args)
+    {"sizes": sizes, "imazu": imazu, "safety": safety}[args.what](args)
     return 0
 
 

@@ -1,5 +1,6 @@
-"""RESULTS.md rows F1–F3 (issue 17, beyond the paper): safe passing with the ego frame and AIS,
-the Imazu cases, one fleet policy at any N; from the results files under experiments/results/.
+"""RESULTS.md rows F1–F4 (issue 17, beyond the paper): safe passing with the ego frame and AIS,
+the Imazu cases, one fleet policy at any N, the runtime safety filter; from the results files
+under experiments/results/.
 
 - F1: ``F1.json`` (experiments/seeds.py) and ``F1_shipped.json`` (the shipped two-ship policy
   re-scored with the same metrics: ``python -m marine_rl.evaluate collision_maddpg
@@ -7,6 +8,8 @@ the Imazu cases, one fleet policy at any N; from the results files under experim
 - F2: ``F2.json``: per policy and mode the JSON of ``python -m marine_rl.evaluate <policy>
   scenario.file=imazu [scenario.file_targets=hold]``.
 - F3: ``F3.json``: per fleet size the evaluation JSON of the fleet policy.
+- F4: ``F4.json``: per policy and setting (a fleet size, or a scenario file and mode) the
+  evaluation JSON without (``none``) and with (``rudder``) the safety filter.
 """
 
 from __future__ import annotations
@@ -97,6 +100,41 @@ def row_f3(data: dict) -> str:
     return f"**{data['policy']}** ({data['trained']}): " + "; ".join(cells)
 
 
+def _arrow(before: float, after: float) -> str:
+    return f"{pct(before)} → {pct(after)}"
+
+
+def _f4_entry(entry: dict) -> str:
+    """One policy and setting, without → with the filter."""
+    off, on = entry["none"], entry["rudder"]
+    head = f"**{entry['policy']}**, `{entry['setting']}`"
+    share = f"the filter steered {pct(on['safety']['override_share'])} of the ship-steps"
+    if "cases" in off:
+        collided = [sum(r.get("collision_rate", 0) > 0 for r in e["cases"]) for e in (off, on)]
+        return (
+            f"{head}: cases passed {off['cases_passed']} → {on['cases_passed']} of "
+            f"{off['cases_evaluated']}, cases with a collision {collided[0]} → {collided[1]}; "
+            + share
+        )
+    encounters = ", ".join(
+        f"{kind.replace('_', '-')} {_arrow(off['success_by_encounter'][kind]['rate'], v['rate'])}"
+        for kind, v in on["success_by_encounter"].items()
+    )
+    return (
+        f"{head} ({off['episodes']} episodes): success "
+        f"{_arrow(off['success_rate'], on['success_rate'])}, collisions "
+        f"{_arrow(off['collision_rate'], on['collision_rate'])}, closest approach below 2 L "
+        f"{_arrow(off['inside_safe_distance_rate'], on['inside_safe_distance_rate'])}"
+        + (f" (by encounter: {encounters})" if encounters else "")
+        + f"; {share}"
+    )
+
+
+def row_f4(data: dict) -> str:
+    """Per policy and setting: the policy's numbers without → with the safety filter."""
+    return "<br>".join(_f4_entry(e) for e in data["evaluations"])
+
+
 def cells() -> tuple[dict[str, str], dict[str, str]]:
     """The "ours" and figure cells of the F rows (a row without its file says so)."""
     ours, figure = {}, {}
@@ -109,4 +147,6 @@ def cells() -> tuple[dict[str, str], dict[str, str]]:
     )
     ours["F3"] = row_f3(read("F3")) if (RESULTS / "F3.json").is_file() else "not run yet"
     figure["F3"] = ""
+    ours["F4"] = row_f4(read("F4")) if (RESULTS / "F4.json").is_file() else "not run yet"
+    figure["F4"] = ""
     return ours, figure

@@ -282,6 +282,11 @@ def _is_code(words_by_goal: list[list[int]]) -> bool:
     return all(len(w) == 1 for w in said) and len({w[0] for w in said}) == len(said)
 
 
+def _words(diagnosed: dict) -> int:
+    """How many different words a diagnosed speaker used over all goals."""
+    return sum(any(row[w] for row in diagnosed["words_by_goal"]) for w in range(3))
+
+
 def x12() -> SimpleNamespace:
     """Ours (one-hot MADDPG), the reference preset and the earlier continuous runs on mpe2;
     the twin's one-hot runs; the diagnosis (what the speakers say, the oracles' ceilings)."""
@@ -302,7 +307,7 @@ def x12() -> SimpleNamespace:
 
     twin_runs = read("X12_vmas")["runs"]
     nstep = ("maddpg_onehot_nstep5", "maddpg_onehot_nstep5_signalling")
-    twin_names = ("maddpg_onehot", "mappo", *nstep, "maddpg_comm")
+    twin_names = ("maddpg_onehot", "mappo", "ippo", *nstep, "maddpg_comm")
     twin = {name: finals(twin_runs, name) for name in twin_names}
     diagnosis = read("X12_diagnosis")
     coded: dict[str, list[bool]] = defaultdict(list)  # per run name, per seed
@@ -331,16 +336,19 @@ def x12() -> SimpleNamespace:
         signalling=group("maddpg_onehot_signalling"),
         reference=group("maddpg_reference"),
         mappo=group("mappo"),
+        ippo=group("ippo"),
         continuous=group("maddpg_lr5e-4"),
         twin={
             name: SimpleNamespace(
                 seeds=len(fs),
                 success=mean(fs, "success_rate"),
                 distance=mean(fs, "final_distance_mean"),
+                rates=", ".join(pct(f["success_rate"]) for f in fs),
                 to_80=_reached([r for r in twin_runs if r["name"] == name], TWIN_REACH),
             )
             for name, fs in twin.items()
         },
+        diagnosed={d["policy"]: SimpleNamespace(**d, words=_words(d)) for d in diagnosis["runs"]},
         coded={name: sum(seeds) for name, seeds in coded.items()},
         coded_of={name: len(seeds) for name, seeds in coded.items()},
         oracle_one_hot=SimpleNamespace(**diagnosis["oracle_one_hot"]),

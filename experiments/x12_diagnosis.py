@@ -17,7 +17,8 @@ one-hot moves (u = 0 or a unit axis vector, what a listener with one-hot actions
 u ∈ [-1, 1]² (mpe2's continuous interface, a soft one-hot's u). Their target reach and final
 distance are the ceilings of the two action forms under the same reach definition.
 
-Writes ``experiments/results/X12_diagnosis.json``.
+Writes ``experiments/results/X12_diagnosis.json``: the policies diagnosed now replace their
+earlier entries, the others are kept.
 """
 
 from __future__ import annotations
@@ -100,14 +101,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=20_000, help="held-out evaluation seed")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
+    path = RESULTS / "X12_diagnosis.json"
+    fresh = [diagnose(p, args.episodes, args.seed) for p in args.policies]
+    named = {r["policy"] for r in fresh}
+    kept = json.loads(path.read_text())["runs"] if path.is_file() else []
     out = {
-        "runs": [diagnose(p, args.episodes, args.seed) for p in args.policies],
+        "runs": [r for r in kept if r["policy"] not in named] + fresh,
         "oracle_one_hot": oracle(True, 100_000, args.seed),
         "oracle_fractional": oracle(False, 100_000, args.seed),
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "X12_diagnosis.json").write_text(json.dumps(out, indent=1) + "\n")
-    for r in out["runs"]:
+    path.write_text(json.dumps(out, indent=1) + "\n")
+    for r in fresh:
         print(
             f"{r['policy']}: reach {r['success_rate']:.1%}, final distance "
             f"{r['final_distance_mean']:.3f}, nearest landmark is the goal "

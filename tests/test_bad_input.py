@@ -85,6 +85,9 @@ EVALUATE = [
     ([str(MODEL), "channel.p_e=0.1"], "channel.p_e"),
     ([str(MODEL), "output_dir=/proc/marine_rl_test"], "output_dir"),
     ([str(MODEL), "foo=1"], "foo"),
+    ([str(MODEL), "safety=vo"], "safety"),
+    ([str(MODEL), "safety_horizon=0"], "safety_horizon"),
+    ([str(ROOT / "models" / "navigation_maddpg"), "safety=rudder"], "safety"),
 ]
 EXPORT = [
     ([str(MODEL)], "usage"),

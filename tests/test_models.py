@@ -53,6 +53,29 @@ def test_a_two_ship_policy_on_the_imazu_file(tmp_path, capsys, monkeypatch):
     assert (out / "cases_imazu.png").stat().st_size > 10_000
 
 
+def test_the_safety_filter_is_reported_apart_from_the_policy(tmp_path, capsys, monkeypatch):
+    """``safety=rudder``: the JSON carries the filter's settings and the share of ship-steps
+    it steered, under its own file name (the shipped model was trained over AWGN); also per
+    case on a scenario file (the fleet policy on the Imazu cases)."""
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "safety"
+    base = ["collision_maddpg", "episodes=100", "seed=777", f"output_dir={out}"]
+    assert evaluate_main([*base, "safety=rudder", "safety_horizon=30"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary == json.loads((out / "eval_awgn_rudder.json").read_text())
+    safety = summary["safety"]
+    assert (safety["filter"], safety["distance_L"], safety["horizon_s"]) == ("rudder", 2.0, 30)
+    assert 0.0 < safety["override_share"] < 0.5
+    assert evaluate_main(base) == 0
+    assert "safety" not in json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (out / "eval_awgn.json").is_file()
+    fleet = ["collision_maddpg_fleet", "scenario.file=imazu", "safety=rudder"]
+    assert evaluate_main([*fleet, f"output_dir={out}"]) == 0
+    cases = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert cases == json.loads((out / "eval_imazu_rudder.json").read_text())
+    assert 0.0 < cases["safety"]["override_share"] < 1.0
+
+
 @pytest.mark.parametrize(
     ("option", "needle"),
     [

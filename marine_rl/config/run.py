@@ -217,3 +217,10 @@ class EvaluateConfig:
     channel: Any = None  # another channel than the one trained with (+channel=…)
     scenario: Any = None  # changes to the trained scenario's fields (scenario.<field>=…)
     episodes_per_case: int = param(1, 1)  # with scenario.file: episodes of each case
+    # a runtime safety layer between policy and env (collision; marine_rl.maritime.safety),
+    # reported apart from the policy: "rudder" changes a ship's rudder command, as little as
+    # it can, when its prediction over safety_horizon [s] brings a ship it gives way to closer
+    # than safety_distance [L] (None: the scenario's safe_distance)
+    safety: str = param("none", choices=("none", "rudder"))
+    safety_horizon: float = param(40.0, 0.0, low_open=True)
+    safety_distance: float | None = param(None, 0.0, low_open=True)

@@ -226,6 +226,7 @@ class ShipCollisionEnv(ShipEnvBase):
             give_way=flag.clone(),
             stand_on=flag.clone(),
             rudder=Unbounded(sh, device=dev, dtype=dt),
+            yaw_rate=Unbounded(sh, device=dev, dtype=dt),
             min_separation=Unbounded(sh, device=dev, dtype=dt),
             collided=flag.clone(),
             learned=flag.clone(),

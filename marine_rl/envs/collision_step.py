@@ -181,6 +181,7 @@ def observe(k: Constants, fields, ep, draws=None) -> dict:
         "give_way": _give_way_now(ep),
         "stand_on": ep["stand_on"],
         "rudder": fields[DELTA],
+        "yaw_rate": fields[R],
         "min_separation": ep["min_separation"].unsqueeze(-1).expand(B, n),
         "collided": ep["collided"].unsqueeze(-1).expand(B, n),
         "learned": ep["scripted"] == 0,

@@ -18,6 +18,7 @@ from tensordict import TensorDictBase
 
 from marine_rl.experiment.evaluation import evaluate_policy
 from marine_rl.experiment.policy import policy_from_checkpoint
+from marine_rl.maritime.safety import attach_safety_filter
 from marine_rl.maritime.scenario_file import load_scenario_file
 
 
@@ -53,12 +54,18 @@ def _case_row(name: str, n: int, per_episode: dict[str, torch.Tensor], index: to
 
 
 def evaluate_cases(
-    ckpt: dict[str, Any], config: dict[str, Any], episodes_per_case: int, seed: int
+    ckpt: dict[str, Any],
+    config: dict[str, Any],
+    episodes_per_case: int,
+    seed: int,
+    safety: tuple[float, float] | None = None,
 ) -> tuple[dict[str, Any], dict[str, tuple[TensorDictBase, int]]]:
-    """Score a checkpoint's policy on every case of ``config["scenario"]["file"]``.
+    """Score a checkpoint's policy on every case of ``config["scenario"]["file"]``; ``safety``
+    (trigger distance [L], horizon [s]): behind a :mod:`~marine_rl.maritime.safety` filter.
 
     Returns (the summary: ``cases`` rows, ``cases_passed``, ``cases_evaluated``, rates over all
-    evaluated episodes; the rollout and env index of each case's first episode, for figures).
+    evaluated episodes, with ``safety`` the share of ship-steps it steered, ``override_share``;
+    the rollout and env index of each case's first episode, for figures).
     """
     scenario = config["scenario"]
     cases = load_scenario_file(scenario["file"]).cases
@@ -67,6 +74,7 @@ def evaluate_cases(
     rows: dict[str, dict] = {}
     episodes: dict[str, tuple[TensorDictBase, int]] = {}
     all_success, all_collision = [], []
+    overrides = ship_steps = 0
     for n in sorted({len(c.ships) for c in cases}):
         if n != trained_n and not any_n:
             for case in (c for c in cases if len(c.ships) == n):
@@ -80,7 +88,11 @@ def evaluate_cases(
         sized = {**config, "scenario": sized}
         names = [c.name for c in cases if len(c.ships) == n]
         policy, env, _ = policy_from_checkpoint(ckpt, len(names) * episodes_per_case, seed, sized)
+        if safety is not None:
+            steering = attach_safety_filter(env, *safety)
         _, per_episode, rollout = evaluate_policy(env, policy, seed)
+        if safety is not None:
+            overrides, ship_steps = overrides + steering.overrides, ship_steps + steering.ship_steps
         for c, name in enumerate(names):
             index = (per_episode["case"] == c).nonzero().squeeze(-1)
             rows[name] = _case_row(name, n, per_episode, index)
@@ -102,6 +114,8 @@ def evaluate_cases(
         "success_rate": float(success.float().mean()) if success.numel() else None,
         "collision_rate": float(collision.float().mean()) if collision.numel() else None,
     }
+    if safety is not None:
+        summary["override_share"] = overrides / ship_steps if ship_steps else 0.0
     return summary, episodes
 
 

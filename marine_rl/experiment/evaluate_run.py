@@ -14,6 +14,7 @@ from marine_rl.experiment.cases import cases_table, evaluate_cases
 from marine_rl.experiment.checkpoint import load_checkpoint
 from marine_rl.experiment.evaluation import evaluate_policy, marl_eval_json
 from marine_rl.experiment.policy import policy_from_checkpoint
+from marine_rl.maritime.safety import attach_safety_filter
 from marine_rl.resources import find_model
 from marine_rl.viz import plot_cases, plot_episode
 
@@ -43,11 +44,38 @@ def _with_scenario(config: dict[str, Any], changes: dict[str, Any]) -> dict[str,
     return {**config, "scenario": {**config["scenario"], **changes}}
 
 
+def _safety(options: EvaluateConfig, config: dict[str, Any]) -> tuple[float, float] | None:
+    """(trigger distance [L], horizon [s]) of the asked safety filter; None without one."""
+    if options.safety == "none":
+        return None
+    run = build_run_config(upgrade_saved(config))
+    if run.scenario_name != "collision":
+        raise ConfigError(
+            f"safety={options.safety!r} steers collision ships; allowed 'none' for scenario "
+            f"{run.scenario_name!r}"
+        )
+    distance = options.safety_distance
+    return (run.scenario.safe_distance if distance is None else distance), options.safety_horizon
+
+
+def _safety_summary(options: EvaluateConfig, safety: tuple[float, float], share: float) -> dict:
+    """The filter's entry in the evaluation JSON: its settings and the share it steered."""
+    return {
+        "filter": options.safety,
+        "distance_L": safety[0],
+        "horizon_s": safety[1],
+        "override_share": share,
+    }
+
+
 def _evaluate_file(options, ckpt, config, seed: int, out: Path) -> dict:
     """The per-case evaluation on ``config``'s scenario file: table on stdout, JSON (and the
     cases' figure when asked) in ``out``."""
     run = build_run_config(upgrade_saved(config))  # the changes are valid before anything runs
-    summary, episodes = evaluate_cases(ckpt, config, options.episodes_per_case, seed)
+    safety = _safety(options, config)
+    summary, episodes = evaluate_cases(ckpt, config, options.episodes_per_case, seed, safety)
+    if safety is not None:
+        summary["safety"] = _safety_summary(options, safety, summary.pop("override_share"))
     summary.update(
         safe_distance_L=run.scenario.safe_distance,
         algo=run.algo.name,
@@ -56,6 +84,7 @@ def _evaluate_file(options, ckpt, config, seed: int, out: Path) -> dict:
     )
     print(cases_table(summary))
     tag = options.tag or Path(str(summary["scenario_file"])).stem
+    tag += "" if options.tag or safety is None else f"_{options.safety}"
     (out / f"eval_{tag}.json").write_text(json.dumps(summary, indent=2))
     if options.render and episodes:
         plot_cases(episodes, summary["cases"], path=out / f"cases_{tag}.png")
@@ -78,8 +107,13 @@ def evaluate_run(
         seed = config["experiment"]["eval_seed"] + config["seed"] + 1
     if config["scenario"].get("file") is not None:
         return _evaluate_file(options, ckpt, config, seed, out)
+    safety = _safety(options, config)
     policy, env, run = policy_from_checkpoint(ckpt, options.episodes, seed, config)
+    if safety is not None:
+        steering = attach_safety_filter(env, *safety)
     summary, per_episode, rollout = evaluate_policy(env, policy, seed)
+    if safety is not None:
+        summary["safety"] = _safety_summary(options, safety, steering.override_share)
     channel_name = run.channel.name if run.channel is not None else "none"
     summary.update(
         scenario=run.scenario_name,
@@ -88,7 +122,7 @@ def evaluate_run(
         seed=seed,
         checkpoint_frames=ckpt["frames"],
     )
-    tag = options.tag or channel_name
+    tag = options.tag or channel_name + ("" if safety is None else f"_{options.safety}")
     (out / f"eval_{tag}.json").write_text(json.dumps(summary, indent=2))
     meta = {"scenario": run.scenario_name, "algo": run.algo.name, "seed": run.seed}
     marl = marl_eval_json(summary, per_episode, rollout, {**meta, "frames": ckpt["frames"]})
