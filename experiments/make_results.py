@@ -49,6 +49,7 @@ NOTES = {
     "x10": notes.x10,
     "x11": notes.x11,
     "x12": notes.x12,
+    "carry": notes.x12_carryback,
 }
 
 

@@ -26,6 +26,8 @@ from results_data import (
 )
 from results_tables import blocked_welch, rudder, sweep, travel, x5_welch
 
+from marine_rl.analysis.stats import welch_t_test
+
 #: a mean give-way rudder below this [deg] counts as turning back to port (X8)
 PORT_DEG = -5.0
 #: the training-time evaluation success whose first crossing X11 compares across fleet sizes
@@ -285,6 +287,40 @@ def _is_code(words_by_goal: list[list[int]]) -> bool:
 def _words(diagnosed: dict) -> int:
     """How many different words a diagnosed speaker used over all goals."""
     return sum(any(row[w] for row in diagnosed["words_by_goal"]) for w in range(3))
+
+
+def _carried(runs: list[dict], name: str, baseline: str, level: float) -> SimpleNamespace:
+    """One carry-back variant against its baseline (5 seeds each): mean final success and
+    collisions, the median frames at which the training-time evaluations first reach
+    ``level``, Welch's p over seeds."""
+    fs, base = finals(runs, name), finals(runs, baseline)
+    first = [
+        next((f for f, v in r["curve"] if v >= level), np.inf) for r in runs if r["name"] == name
+    ]
+    return SimpleNamespace(
+        seeds=len(fs),
+        success=mean(fs, "success_rate"),
+        rates=", ".join(pct(f["success_rate"]) for f in fs),
+        collisions=mean(fs, "collision_rate") if "collision_rate" in fs[0] else None,
+        to_level=float(np.median(first)),
+        p=welch_t_test([f["success_rate"] for f in fs], [f["success_rate"] for f in base])["p"]
+        if name != baseline
+        else None,
+    )
+
+
+def x12_carryback() -> SimpleNamespace:
+    """The X12 fixes tried on collision (n-step targets, the short buffer; 600k frames) and on
+    navigation over BSC P_e = 0.2 (n-step targets; 100k frames), 5 seeds each."""
+    runs = _runs("X12_carryback")
+    collision = {
+        n: _carried(runs, n, "maddpg", 0.9) for n in ("maddpg", "maddpg_n5", "maddpg_buf200k")
+    }
+    navigation = {
+        n: _carried(runs, n, "maddpg_bsc_pe0.2", 0.5)
+        for n in ("maddpg_bsc_pe0.2", "maddpg_bsc_pe0.2_n5")
+    }
+    return SimpleNamespace(collision=collision, navigation=navigation)
 
 
 def x12() -> SimpleNamespace:
