@@ -12,7 +12,7 @@ ENCOUNTERS = ("head_on", "crossing", "overtaking")
 PAPER_FINAL = {
     "X1": {"maddpg": PAPER["x1_maddpg"], "maddpg_blocked": PAPER["x1_blocked"]},
     "X6": {"maddpg": PAPER["x6_maddpg"]},
-    "X12": {"maddpg_comm": LOWE["reach"], "maddpg_onehot_iddpg": LOWE["ddpg_reach"]},
+    "X12": {"maddpg_comm": LOWE["reach"], "maddpg_comm_iddpg": LOWE["ddpg_reach"]},
 }
 
 

@@ -368,6 +368,7 @@ def x12() -> SimpleNamespace:
         onehot=group("maddpg_onehot"),
         nstep=group("maddpg_onehot_nstep5_signalling"),
         comm=group("maddpg_comm"),
+        comm_iddpg=group("maddpg_comm_iddpg") if finals(runs, "maddpg_comm_iddpg") else None,
         comm_to_80=_reached([r for r in runs if r["name"] == "maddpg_comm"], TWIN_REACH),
         signalling=group("maddpg_onehot_signalling"),
         reference=group("maddpg_reference"),
