@@ -310,6 +310,12 @@ class Timer:
 VECTOR_FLAGS = frozenset({"avx2", "avx512f", "avx512_bf16", "avx512_vnni", "amx_tile", "amx_bf16"})
 
 
+def cpu_vector_flags() -> list[str]:
+    """The CPU's :data:`VECTOR_FLAGS`: the units that set float32 / bf16 matrix-product speed
+    (``algo.autocast: auto`` reads ``amx_tile``)."""
+    return sorted(cpu_flags() & VECTOR_FLAGS)
+
+
 def cpu_model() -> str:
     """The CPU's model name from /proc/cpuinfo, else ``platform.processor()``."""
     try:
@@ -337,8 +343,7 @@ def machine_info(device: torch.device, dtype: str, **extra: object) -> dict[str,
         "platform": platform.platform(),
         "cpu_model": cpu_model(),
         "cpu_count": os.cpu_count(),
-        # the vector units that set the float32 / bf16 matmul speed (autocast "auto" reads amx_tile)
-        "cpu_vector_flags": sorted(cpu_flags() & VECTOR_FLAGS),
+        "cpu_vector_flags": cpu_vector_flags(),
         "load_average_1min_at_start": round(os.getloadavg()[0], 2),
         "torch_threads": torch.get_num_threads(),
         "device": str(device),

@@ -34,6 +34,7 @@ from _harness import (
     add_run_args,
     benchmark_parser,
     cpu_model,
+    cpu_vector_flags,
     md_table,
     name_list,
     parse_checked,
@@ -218,6 +219,7 @@ def main(argv: list[str] | None = None) -> int:
         "machine": platform.platform(),
         "processor": platform.processor(),
         "cpu_model": cpu_model(),
+        "cpu_vector_flags": cpu_vector_flags(),
         "torch": torch.__version__,
         "threads": torch.get_num_threads(),  # as train() set them (experiment.threads)
     }
