@@ -286,12 +286,13 @@ def _is_code(words_by_goal: list[list[int]]) -> bool:
 
 def _words(diagnosed: dict) -> int:
     """How many different words a diagnosed speaker used over all goals."""
-    return sum(any(row[w] for row in diagnosed["words_by_goal"]) for w in range(3))
+    counts = diagnosed["words_by_goal"]
+    return sum(any(row[w] for row in counts) for w in range(len(counts[0])))
 
 
 def _carried(runs: list[dict], name: str, baseline: str, level: float) -> SimpleNamespace:
-    """One carry-back variant against its baseline (5 seeds each): mean final success and
-    collisions, the median frames at which the training-time evaluations first reach
+    """One carry-back variant against its baseline (5 seeds each): mean final success, the
+    median frames at which the training-time evaluations first reach
     ``level``, Welch's p over seeds."""
     fs, base = finals(runs, name), finals(runs, baseline)
     first = [
@@ -301,7 +302,6 @@ def _carried(runs: list[dict], name: str, baseline: str, level: float) -> Simple
         seeds=len(fs),
         success=mean(fs, "success_rate"),
         rates=", ".join(pct(f["success_rate"]) for f in fs),
-        collisions=mean(fs, "collision_rate") if "collision_rate" in fs[0] else None,
         to_level=float(np.median(first)),
         p=welch_t_test([f["success_rate"] for f in fs], [f["success_rate"] for f in base])["p"]
         if name != baseline
@@ -368,7 +368,7 @@ def x12() -> SimpleNamespace:
         onehot=group("maddpg_onehot"),
         nstep=group("maddpg_onehot_nstep5_signalling"),
         comm=group("maddpg_comm"),
-        comm_iddpg=group("maddpg_comm_iddpg") if finals(runs, "maddpg_comm_iddpg") else None,
+        comm_iddpg=group("maddpg_comm_iddpg"),
         comm_to_80=_reached([r for r in runs if r["name"] == "maddpg_comm"], TWIN_REACH),
         signalling=group("maddpg_onehot_signalling"),
         reference=group("maddpg_reference"),

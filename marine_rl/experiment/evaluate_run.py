@@ -8,7 +8,7 @@ from typing import Any
 
 import torch
 
-from marine_rl.config.run import EvaluateConfig, build_run_config, upgrade_saved
+from marine_rl.config.run import EvaluateConfig, RunConfig, build_run_config, upgrade_saved
 from marine_rl.errors import ConfigError
 from marine_rl.experiment.cases import cases_table, evaluate_cases
 from marine_rl.experiment.checkpoint import load_checkpoint
@@ -44,11 +44,10 @@ def _with_scenario(config: dict[str, Any], changes: dict[str, Any]) -> dict[str,
     return {**config, "scenario": {**config["scenario"], **changes}}
 
 
-def _safety(options: EvaluateConfig, config: dict[str, Any]) -> tuple[float, float] | None:
+def _safety(options: EvaluateConfig, run: RunConfig) -> tuple[float, float] | None:
     """(trigger distance [L], horizon [s]) of the asked safety filter; None without one."""
     if options.safety == "none":
         return None
-    run = build_run_config(upgrade_saved(config))
     if run.scenario_name != "collision":
         raise ConfigError(
             f"safety={options.safety!r} steers collision ships; allowed 'none' for scenario "
@@ -72,7 +71,7 @@ def _evaluate_file(options, ckpt, config, seed: int, out: Path) -> dict:
     """The per-case evaluation on ``config``'s scenario file: table on stdout, JSON (and the
     cases' figure when asked) in ``out``."""
     run = build_run_config(upgrade_saved(config))  # the changes are valid before anything runs
-    safety = _safety(options, config)
+    safety = _safety(options, run)
     summary, episodes = evaluate_cases(ckpt, config, options.episodes_per_case, seed, safety)
     if safety is not None:
         summary["safety"] = _safety_summary(options, safety, summary.pop("override_share"))
@@ -107,7 +106,7 @@ def evaluate_run(
         seed = config["experiment"]["eval_seed"] + config["seed"] + 1
     if config["scenario"].get("file") is not None:
         return _evaluate_file(options, ckpt, config, seed, out)
-    safety = _safety(options, config)
+    safety = _safety(options, build_run_config(upgrade_saved(config)))  # before the env is built
     policy, env, run = policy_from_checkpoint(ckpt, options.episodes, seed, config)
     if safety is not None:
         steering = attach_safety_filter(env, *safety)
