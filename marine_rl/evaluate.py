@@ -36,7 +36,7 @@ from marine_rl.config.run import EvaluateConfig
 from marine_rl.config.schema import from_mapping
 from marine_rl.config.store import (
     check_writable_target,
-    compose,
+    compose_jobs,
     job_overrides,
     normalize_overrides,
     register_configs,
@@ -102,8 +102,8 @@ def main(argv: list[str] | None = None) -> int:
         args = command_line(argv)
         check_writable_target(args, "output_dir")
         if not any(a in args for a in ("--help", "-h", "--hydra-help")):
-            for job in job_overrides(overrides_of(args)):
-                resolve(compose("evaluate", job))
+            for raw in compose_jobs("evaluate", job_overrides(overrides_of(args))):
+                resolve(raw)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

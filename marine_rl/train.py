@@ -25,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 from marine_rl.config.run import build_run_config, default_threads
 from marine_rl.config.store import (
     check_writable_target,
-    compose,
+    compose_jobs,
     job_overrides,
     normalize_overrides,
     register_configs,
@@ -71,8 +71,7 @@ def preflight(argv: list[str]) -> None:
     if any(a in argv for a in ("--help", "-h", "--hydra-help", "--shell-completion", "-sc")):
         return
     runs, errors = [], []
-    for job in job_overrides(overrides_of(argv)):
-        raw = compose("config", job)  # Hydra could not run this job: refused
+    for raw in compose_jobs("config", job_overrides(overrides_of(argv))):  # else refused
         try:
             runs.append(build_run_config(raw))
         except ConfigError as err:

@@ -1,12 +1,14 @@
-"""Statistics for reporting results with honest intervals."""
+"""Statistics for reporting results with honest intervals.
+
+SciPy is imported by the two functions that use it, not here: every env imports
+:func:`wilson_interval`, and SciPy would add about a second to each command's start.
+"""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-import scipy.optimize
-import scipy.stats
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -35,6 +37,8 @@ def iqm(values) -> float:
 
 def welch_t_test(a, b) -> dict[str, float]:
     """Welch's two-sample t-test (unequal variances): t, degrees of freedom, two-sided p."""
+    import scipy.stats
+
     res = scipy.stats.ttest_ind(np.asarray(a, float), np.asarray(b, float), equal_var=False)
     return {"t": float(res.statistic), "df": float(res.df), "p": float(res.pvalue)}
 
@@ -77,6 +81,8 @@ def logistic_threshold(x, y) -> dict[str, float]:
     def nll(w):
         z = w[0] + w[1] * x / scale
         return float(np.sum(np.logaddexp(0.0, z) - y * z))
+
+    import scipy.optimize
 
     w = scipy.optimize.minimize(nll, np.zeros(2), method="BFGS").x
     a, b = float(w[0]), float(w[1] / scale)

@@ -210,17 +210,43 @@ def job_overrides(overrides: Sequence[str]) -> list[list[str]]:
 def compose(config_name: str, overrides: Sequence[str] = ()) -> dict[str, Any]:
     """``conf/<config_name>.yaml`` composed with ``overrides`` as a plain dict; Hydra's and
     OmegaConf's errors (unknown keys, wrong types) as :class:`ConfigError`."""
-    check_groups(overrides)
+    return compose_jobs(config_name, [overrides])[0]
+
+
+def compose_jobs(config_name: str, jobs: Sequence[Sequence[str]]) -> list[dict[str, Any]]:
+    """:func:`compose` of every job of :func:`job_overrides`, in one Hydra context.
+
+    A job that differs from the first only in one field's value (``key=value``, no group, no
+    ``+``/``~``) is the first job's config with that value set: OmegaConf type-checks it as
+    composition does, and interpolations of the field follow it. Other jobs are composed.
+    """
+    if not jobs:
+        return []
+    for job in jobs:
+        check_groups(job)
     register_configs()
     GlobalHydra.instance().clear()
+    parser = OverridesParser.create()
+    out = []
     try:
         with initialize_config_module(CONF_MODULE, version_base=None):
-            cfg = hydra_compose(config_name, overrides=list(overrides))
-        return OmegaConf.to_container(cfg, resolve=True)
+            first = hydra_compose(config_name, overrides=list(jobs[0]))
+            for job in jobs:
+                changed = [o for o in job if o not in jobs[0]]
+                key = changed[0].split("=", 1)[0] if len(changed) == 1 else ""
+                if job is jobs[0]:
+                    cfg = first
+                elif key.replace(".", "").replace("_", "").isalnum() and key not in GROUPS:
+                    cfg = first.copy()
+                    OmegaConf.update(cfg, key, parser.parse_override(changed[0]).value())
+                else:
+                    cfg = hydra_compose(config_name, overrides=list(job))
+                out.append(OmegaConf.to_container(cfg, resolve=True))
     except (HydraException, OmegaConfBaseException) as err:
         raise ConfigError(one_line(err)) from None
     finally:
         GlobalHydra.instance().clear()
+    return out
 
 
 def compose_run(overrides: Sequence[str] = ()) -> RunConfig:

@@ -40,6 +40,7 @@ from marine_rl.config.schema import from_mapping, param, validate
 from marine_rl.config.store import (
     check_groups,
     compose,
+    compose_jobs,
     compose_run,
     job_overrides,
     register_configs,
@@ -574,6 +575,16 @@ def test_job_overrides_without_a_sweep_is_the_command_line():
     plain = ["+scenario=navigation", "+algo=pid", "seed=3"]
     assert job_overrides(plain) == [plain]
     assert job_overrides([]) == [[]]
+
+
+def test_compose_jobs_equals_composing_each_job():
+    # the fast path (a field value set on the first job's config) and the group path (composed)
+    overrides = ["+scenario=navigation", "+algo=maddpg", "seed=0,7", "scenario.goal_radius=2,3"]
+    jobs = job_overrides(overrides) + [["+scenario=collision", "+algo=maddpg", "seed=0"]]
+    assert compose_jobs("config", jobs) == [compose("config", job) for job in jobs]
+    # a value of the wrong type is refused as composition refuses it
+    bad = [["+scenario=navigation", "seed=0"], ["+scenario=navigation", "seed=one"]]
+    assert one_line_error(compose_jobs, "config", bad) == one_line_error(compose, "config", bad[1])
 
 
 def test_job_overrides_tries_every_sweep_value_once():
