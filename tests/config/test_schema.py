@@ -580,7 +580,7 @@ def test_job_overrides_without_a_sweep_is_the_command_line():
 def test_compose_jobs_equals_composing_each_job():
     # the fast path (a field value set on the first job's config) and the group path (composed)
     overrides = ["+scenario=navigation", "+algo=maddpg", "seed=0,7", "scenario.goal_radius=2,3"]
-    jobs = job_overrides(overrides) + [["+scenario=collision", "+algo=maddpg", "seed=0"]]
+    jobs = [*job_overrides(overrides), ["+scenario=collision", "+algo=maddpg", "seed=0"]]
     assert compose_jobs("config", jobs) == [compose("config", job) for job in jobs]
     # a value of the wrong type is refused as composition refuses it
     bad = [["+scenario=navigation", "seed=0"], ["+scenario=navigation", "seed=one"]]
