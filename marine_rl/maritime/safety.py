@@ -21,10 +21,12 @@ Propeller revolutions and messages pass unchanged. The filter reads the env's
 ``(group, "info")`` (positions, velocities, yaw rates, COLREGs labels), which policies must not
 read: it is not part of the learned policy, and its numbers are reported apart from the
 policy's (``python -m marine_rl.evaluate <model> safety=rudder``; RESULTS.md, F4). ``overrides``
-and ``ship_steps`` count the ship-steps of the rollout it changed and those it saw (absent ships
-of a mixed fleet excluded). Every ship decides on its own, assuming the others do what their
-policies ask: in dense fleets their simultaneous changes can defeat that assumption (a second
-pass over the changed commands made six-ship fleets collide more, not less).
+and ``ship_steps`` count the ship-steps it changed and those it saw in the episodes an
+evaluation scores: absent ships of a mixed fleet are left out, and so are envs a rollout steps
+on after their episode ended (TorchRL's ``_step`` mask of ``break_when_all_done``). Every ship
+decides on its own, assuming the others do what their policies ask: in dense fleets their
+simultaneous changes can defeat that assumption (a second pass over the changed commands made
+six-ship fleets collide more, not less).
 """
 
 from __future__ import annotations
@@ -185,8 +187,12 @@ class RudderSafetyFilter(Transform):
         present = ships.get("present", None)
         if present is not None:
             changed = changed & present
-        self.overrides += int(changed.sum())
-        self.ship_steps += int(present.sum()) if present is not None else changed.numel()
+        seen = torch.ones_like(changed) if present is None else present
+        stepping = tensordict.get("_step", None)  # [*batch]: a rollout's envs not yet done
+        if stepping is not None:
+            seen = seen & stepping.reshape(*changed.shape[:-1], 1)
+        self.overrides += int((changed & seen).sum())
+        self.ship_steps += int(seen.sum())
         steered = action.clone()
         steered[..., RUDDER] = torch.where(changed, command, action[..., RUDDER])
         ships = ships.clone(recurse=False)  # the rollout keeps the policy's own action

@@ -179,3 +179,19 @@ def test_the_filter_keeps_ships_sailing_straight_at_each_other_apart(weights):
     unfiltered, filtered = outcomes
     assert unfiltered >= 0.9
     assert filtered == 0.0
+
+
+def test_the_filter_counts_the_ship_steps_of_each_envs_first_episode():
+    """Evaluation scores each env's first episode; an env done early plays on after its
+    automatic reset until the last one ends, uncounted."""
+    base = ShipCollisionEnv(16, seed=5)
+    env = TransformedEnv(base)
+    L = base.params.L
+    env.append_transform(RudderSafetyFilter(2 * L, L, 40.0, L))
+    td = env.rollout(
+        base.max_steps, PIDPolicy(base), break_when_any_done=False, break_when_all_done=True
+    )
+    done = td["next", "done"][..., 0]  # [E, T]
+    lengths = done.float().argmax(-1) + 1  # steps up to each env's first done
+    assert int(lengths.min()) < done.shape[-1]  # some env played on: the case this checks
+    assert env.transform[-1].ship_steps == int(lengths.sum()) * base.n_ships
