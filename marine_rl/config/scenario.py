@@ -155,10 +155,12 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     r_collision: float = param(10.0, 0.0)
     collision_distance: float | None = param(None, 0.0, low_open=True)  # m; None: L
     end_on_collision: bool = True
-    # the ship domain [ship lengths] of the safety metrics and of r_safe
+    # the ship domain [ship lengths] of the safety metrics (and of r_safe, unless r_safe_distance)
     safe_distance: float = param(2.0, 0.0)
-    # penalty per step on a ship inside the safe distance of another, × the depth (1 - d / d_safe)
+    # penalty per step on a ship inside r_safe_distance of another, × the depth (1 - d / d_r)
     r_safe: float = param(0.0, 0.0)
+    # the domain of r_safe [ship lengths]; None: safe_distance (a wider one leaves a margin)
+    r_safe_distance: float | None = param(None, 0.0, low_open=True)
     # observation frame: earth (the paper: heading and position in the earth frame) or ego
     # (everything relative to the own ship: unchanged by a rotation or translation of the scene)
     frame: str = param("earth", choices=("earth", "ego"))

@@ -28,8 +28,9 @@ One group ``"ships"`` [num_envs, n_ships].
   (or, with ``file_fraction`` < 1, beside) the sampler. Its scripted ships (roles ``hold`` and
   ``pid``) ignore the policy's physical actions; silent ships' messages are not delivered; the
   collision checks, the reward and the episode end count only pairs with a learned ship.
-- ``r_safe``: each learned ship inside ``safe_distance`` (ship lengths) of another pays
-  ``r_safe·(1 − d/d_safe)`` per step (0 by default, the paper's reward).
+- ``r_safe``: each learned ship inside ``r_safe_distance`` (ship lengths; default
+  ``safe_distance``, the metrics' domain) of another pays ``r_safe·(1 − d/d_r)`` per step (0 by
+  default, the paper's reward).
 
 ``("ships", "info")`` carries what metrics and rendering need (policies must not read it).
 """
@@ -157,7 +158,7 @@ class ShipCollisionEnv(ShipEnvBase):
             cooperative=cfg.cooperative,
             ego=cfg.frame == "ego",
             sensing=self.sensing,
-            safe_distance=cfg.safe_distance * self.params.L,
+            r_safe_distance=(cfg.r_safe_distance or cfg.safe_distance) * self.params.L,
             r_safe=cfg.r_safe,
             scripted=self._file is not None or cfg.fleet_sizes is not None,
             fleet_sizes=None if cfg.fleet_sizes is None else tuple(cfg.fleet_sizes),
@@ -351,7 +352,7 @@ class ShipCollisionEnv(ShipEnvBase):
             "collision": collided,
             "min_separation": closest,
             "closest_approach_L": closest / self.params.L,
-            "inside_safe_distance": closest < self.constants.safe_distance,
+            "inside_safe_distance": closest < self.cfg.safe_distance * self.params.L,
             "give_way_obligated": comp.ship_obligated & learned,  # [E, n]
             "give_way_compliant": comp.ship_compliant & comp.ship_obligated & learned,
             "encounter": encounter[:, 0, 1] if encounter.shape[-1] == 2 else torch.zeros_like(end),

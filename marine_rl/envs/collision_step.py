@@ -73,7 +73,7 @@ class Constants(NamedTuple):
     cooperative: bool
     ego: bool  # observation frame "ego"
     sensing: Sensing | None
-    safe_distance: float  # m
+    r_safe_distance: float  # m: the domain of r_safe
     r_safe: float
     scripted: bool  # episodes may have scripted or absent ships (a file, fleet_sizes)
     fleet_sizes: tuple[int, ...] | None  # the mix of fleet sizes
@@ -230,7 +230,7 @@ def transition(k: Constants, before, fields, ep: dict, message, others, draws=No
     r_goal = goal_reward(ep["reached"], reached, dist, k.r_goal, k.lambda_goal)
     per_ship = r_goal + r_colregs - k.r_collision * hit.to(fields.dtype)
     if k.r_safe > 0.0:
-        depth = (1.0 - pair_min.amin(-1) / k.safe_distance).clamp(min=0.0)
+        depth = (1.0 - pair_min.amin(-1) / k.r_safe_distance).clamp(min=0.0)
         per_ship = per_ship - k.r_safe * depth
     if k.scripted:
         per_ship = torch.where(ep["scripted"] == 0, per_ship, 0.0)

@@ -321,6 +321,15 @@ def test_r_safe_charges_ships_inside_the_safe_distance(tmp_path):
         rewards.append(float(td["next", "ships", "reward"][0, 0, 0, 0]))
     depth = 1.0 - 1.5 / 2.0
     assert rewards[0] - rewards[1] == pytest.approx(2 * depth, abs=0.02)  # the team reward
+    # a wider penalty domain (3 L): the reward of safe_distance=3, the metrics' domain kept at 2 L
+    wide = {}
+    for domain in ({"r_safe_distance": 3.0}, {"safe_distance": 3.0}):
+        env = ShipCollisionEnv(1, n_ships=2, file=file, seed=0, r_safe=1.0, **domain)
+        td = env.rollout(1, constant_actions(env, torch.tensor([0.0, 0, 0, 0, 0])))
+        wide[next(iter(domain))] = float(td["next", "ships", "reward"][0, 0, 0, 0])
+        assert env.constants.r_safe_distance == pytest.approx(3.0 * L)
+    assert wide["r_safe_distance"] == wide["safe_distance"]
+    assert rewards[0] - wide["r_safe_distance"] == pytest.approx(2 * (1 - 1.5 / 3), abs=0.02)
 
 
 def test_closest_approach_summary():
