@@ -579,8 +579,10 @@ def test_job_overrides_without_a_sweep_is_the_command_line():
 
 def test_compose_jobs_equals_composing_each_job():
     # the fast path (a field value set on the first job's config) and the group path (composed)
-    overrides = ["+scenario=navigation", "+algo=maddpg", "seed=0,7", "scenario.goal_radius=2,3"]
-    jobs = [*job_overrides(overrides), ["+scenario=collision", "+algo=maddpg", "seed=0"]]
+    # two sweeps of one group's fields: setting the second must not leak into the first's job
+    sweeps = ["seed=0,7", "scenario.goal_radius=2,3", "scenario.r_goal=5,6"]
+    jobs = job_overrides(["+scenario=navigation", "+algo=maddpg", *sweeps])
+    jobs.append(["+scenario=collision", "+algo=maddpg", "seed=0"])
     assert compose_jobs("config", jobs) == [compose("config", job) for job in jobs]
     # a value of the wrong type is refused as composition refuses it
     bad = [["+scenario=navigation", "seed=0"], ["+scenario=navigation", "seed=one"]]
