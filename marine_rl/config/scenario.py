@@ -110,6 +110,10 @@ class EncounterConfig:
     # at least ring_min_gap_deg (all ships still reach P together)
     ring_bearings: str = param("even", choices=("even", "random"))
     ring_min_gap_deg: float = param(15.0, 0.0, 60.0)
+    # each episode's geometry (start radii, goal distances, every gap) scaled about P by a
+    # factor drawn uniformly in [1, geometry_scale_max]; headings and speeds kept. 1: the
+    # paper's distances (raise max_steps with it: the trips grow by the same factor)
+    geometry_scale_max: float = param(1.0, 1.0, 10.0)
 
     def check(self, prefix: str = "scenario.") -> None:
         """Rules that tie the sampler's fields together."""
@@ -185,6 +189,9 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # [2, n_ships]); the env's other ships are absent (far away, silent, masked: the
     # ("ships", "present") observation); None: always n_ships
     fleet_sizes: list[int] | None = None
+    # the sampler's episodes: every ship but the first holds course and speed and stays silent
+    # (a target that neither manoeuvres nor talks) with this probability; 0: all learned
+    hold_prob: float = param(0.0, 0.0, 1.0)
 
     def check(self, prefix: str = "scenario.") -> None:
         ShipScenarioConfig.check(self, prefix)
@@ -217,6 +224,10 @@ class MPESpeakerListenerConfig(SpeakerListenerConfig):
     # mpe2's Discrete(3) / Discrete(5) actions (continuous_actions=False), each the argmax of
     # the actor's 3 / 5 values (needs listener_action: mpe); false: its Box(0, 1) actions
     discrete_actions: bool = False
+    # mpe2: mpe2's order (positions move with the previous step's velocity, PettingZoo #965,
+    # so an action moves the listener one step later); openai: openai/multiagent-particle-envs'
+    # order, the MADDPG paper's env (the new velocity moves it in the same step), as VMAS does
+    integrator: str = param("mpe2", choices=("mpe2", "openai"))
 
     def check(self, prefix: str = "scenario.") -> None:
         """The discrete interface has the listener's 5 values, not (x, y)."""

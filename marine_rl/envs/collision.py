@@ -160,8 +160,9 @@ class ShipCollisionEnv(ShipEnvBase):
             sensing=self.sensing,
             r_safe_distance=(cfg.r_safe_distance or cfg.safe_distance) * self.params.L,
             r_safe=cfg.r_safe,
-            scripted=self._file is not None or cfg.fleet_sizes is not None,
+            scripted=self._file is not None or cfg.fleet_sizes is not None or cfg.hold_prob > 0,
             fleet_sizes=None if cfg.fleet_sizes is None else tuple(cfg.fleet_sizes),
+            hold_prob=cfg.hold_prob,
             pid_kp=pid.kp,
             pid_kd=pid.kd,
         )
@@ -271,7 +272,9 @@ class ShipCollisionEnv(ShipEnvBase):
         sampler = (
             fleet_uniforms(n) if self.constants.fleet_sizes is None else mixed_fleet_uniforms(n)
         )
-        draws = sampler + (0 if self._file is None else 2 + n)
+        scaled = self.encounter_cfg.geometry_scale_max > 1.0  # one uniform for the scale
+        roles = n if self.constants.hold_prob > 0.0 else 0  # one per ship for its role
+        draws = sampler + int(scaled) + roles + (0 if self._file is None else 2 + n)
         uniforms = self._rand(draws, self.num_envs)
         fields, ep, out = self._restart_fn(
             self.constants,

@@ -24,6 +24,7 @@ from marine_rl.maritime.encounters import (
     fleet_uniforms,
     mixed_fleet_from_uniforms,
     mixed_fleet_uniforms,
+    scale_about_meeting_point,
 )
 from marine_rl.maritime.scenario_file import ROLES
 from marine_rl.maritime.sensing import Sensing, sense
@@ -77,6 +78,7 @@ class Constants(NamedTuple):
     r_safe: float
     scripted: bool  # episodes may have scripted or absent ships (a file, fleet_sizes)
     fleet_sizes: tuple[int, ...] | None  # the mix of fleet sizes
+    hold_prob: float  # P(a sampler ship but the first holds course, silent)
     pid_kp: float  # the scripted "pid" ships' rudder law (the PID baseline's defaults)
     pid_kd: float  # s
 
@@ -307,10 +309,24 @@ def _file_episodes(cases: dict, u: torch.Tensor, fraction: float, jitter: float,
     return {**sample, **merged}
 
 
+def _holding_targets(sample: dict, u: torch.Tensor, prob: float) -> dict:
+    """``sample`` with every present ship but the first made a ``hold`` ship (course and speed
+    held, silent) where ``u [B, n]`` < ``prob``."""
+    B, n = sample["heading"].shape
+    learned = torch.zeros(B, n, dtype=torch.long, device=u.device)
+    scripted = sample.get("scripted", learned)
+    talks = sample.get("talks", torch.ones(B, n, dtype=torch.bool, device=u.device))
+    target = torch.arange(n, device=u.device) >= 1
+    hold = (u < prob) & target & (scripted == 0)
+    return {**sample, "scripted": torch.where(hold, HOLD, scripted), "talks": talks & ~hold}
+
+
 def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, file, draws):
-    """New episodes from ``uniforms [fleet_uniforms(n) (+ 2 + n), B]`` in the envs of
-    ``mask [B]``; ``file``: None, or (case tensors, fraction, heading jitter [rad]) of a
-    scenario file, whose draws are the last 2 + n uniforms; ``draws``: the noisy sensor's.
+    """New episodes from ``uniforms [fleet_uniforms(n) (+ 1) (+ n) (+ 2 + n), B]`` in the envs
+    of ``mask [B]``: the sampler's, then with ``cfg.geometry_scale_max`` > 1 one for its scale,
+    with ``k.hold_prob`` > 0 one per ship for its role; ``file``: None, or (case tensors,
+    fraction, heading jitter [rad]) of a scenario file, whose draws are the last 2 + n
+    uniforms; ``draws``: the noisy sensor's.
 
     Every env's episode is drawn (cheap in one fused kernel) and merged where ``mask``.
     """
@@ -324,6 +340,12 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
         sample = mixed_fleet_from_uniforms(cfg, n, k.fleet_sizes, speed, uniforms[:n_sampler])
         present = sample.pop("present")
         sample["scripted"], sample["talks"] = torch.where(present, 0, ABSENT), present
+    if cfg.geometry_scale_max > 1.0:
+        sample = scale_about_meeting_point(sample, uniforms[n_sampler], cfg.geometry_scale_max)
+        n_sampler += 1
+    if k.hold_prob > 0.0:
+        sample = _holding_targets(sample, uniforms[n_sampler : n_sampler + n].T, k.hold_prob)
+        n_sampler += n
     if file is not None:
         sample = _file_episodes(file[0], uniforms[n_sampler:], file[1], file[2], sample)
         ep["case"] = torch.where(mask, sample["case"], ep["case"])

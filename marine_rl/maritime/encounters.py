@@ -219,6 +219,18 @@ def fleet_from_uniforms(
     return out
 
 
+def scale_about_meeting_point(sample: dict[str, Tensor], u: Tensor, scale_max: float) -> dict:
+    """``sample`` (episodes with P at the origin) with positions, goals and radii × s, where
+    s = 1 + (``scale_max`` − 1)·``u`` per episode (``u [...]`` uniforms in [0, 1)): every
+    distance of the geometry grows by s, headings, speeds and encounter types are kept."""
+    s = 1.0 + (scale_max - 1.0) * u
+    out = dict(sample)
+    out["position"] = sample["position"] * s[..., None, None]
+    out["goal"] = sample["goal"] * s[..., None, None]
+    out["radius"] = sample["radius"] * s[..., None]
+    return out
+
+
 #: Where absent ships of a mixed-size episode sail [m]: far beyond any sensing range.
 ABSENT_DISTANCE = 1e5
 

@@ -109,6 +109,26 @@ def test_observation_layout():
     assert bool(((start_r >= cfg.r1 - 1e-3) & (start_r <= cfg.r2 + 1e-3)).all())
 
 
+@pytest.mark.parametrize("kwargs", [{"n_ships": 2}, {"n_ships": 6, "fleet_sizes": [2, 4, 6]}])
+def test_geometry_scale_scales_each_episode_about_the_meeting_point(kwargs):
+    """With geometry_scale_max = 2 every episode is the default sampler's, scaled about P by
+    one factor in [1, 2] per env: start radii and goal distances × s, headings unchanged."""
+    B = 256
+    base = ShipCollisionEnv(B, seed=11, **kwargs)
+    wide = ShipCollisionEnv(B, seed=11, geometry_scale_max=2.0, **kwargs)
+    base.reset(), wide.reset()
+    p0, p1 = base.ship_state[..., :2], wide.ship_state[..., :2]
+    torch.testing.assert_close(wide.ship_state[..., PSI], base.ship_state[..., PSI])
+    r0, r1 = (torch.linalg.vector_norm(p, dim=-1) for p in (p0, p1))
+    present = r0 < 1e4  # absent ships of a mixed fleet sail far away
+    s = (r1 / r0).where(present, math.nan)
+    per_env = s.nanmean(-1, keepdim=True)
+    torch.testing.assert_close(s[present], per_env.expand_as(s)[present])  # one factor per env
+    assert float(per_env.min()) >= 1.0 and float(per_env.max()) <= 2.0
+    assert float(per_env.min()) < 1.1 and float(per_env.max()) > 1.9  # the range is covered
+    torch.testing.assert_close(wide.goal[present], (base.goal * per_env[..., None])[present])
+
+
 # ---- partial resets ------------------------------------------------------------------------------
 @pytest.mark.parametrize("n_ships", [2, 3])
 def test_partial_reset_changes_only_reset_envs(n_ships):

@@ -174,6 +174,30 @@ def test_file_fraction_mixes_with_the_sampler():
     assert set(case[case >= 0].tolist()) == {0, 1, 2, 3}
 
 
+@pytest.mark.parametrize("kwargs", [{"n_ships": 3}, {"n_ships": 4, "fleet_sizes": [2, 4]}])
+def test_hold_prob_makes_sampler_targets_hold_and_stay_silent(kwargs):
+    """scenario.hold_prob: each present ship but the first holds course and speed and is
+    silent with that probability (a binomial share within 4 sigma); the first is always
+    learned and absent ships stay absent."""
+    p, B = 0.3, 2000
+    env = ShipCollisionEnv(B, seed=2, hold_prob=p, **kwargs)
+    td = env.reset()
+    present = env.scripted[:, 1:] != 3
+    hold = env.scripted[:, 1:] == 1
+    assert bool(env.scripted[:, 0].eq(0).all())
+    n = int(present.sum())
+    share = float(hold.sum()) / n
+    assert abs(share - p) < 4 * math.sqrt(p * (1 - p) / n)
+    assert torch.equal(env.talks[:, 1:], present & ~hold)
+    policy = constant_actions(env, torch.tensor([1.0, 1.0, 0.5, 0.5, 0.5]))
+    rollout = env.rollout(5, policy, auto_reset=False, tensordict=td)
+    heading = rollout["next", *INFO, "heading"]
+    held = hold[:, None, :].expand(-1, heading.shape[1], -1)
+    turn = (heading[:, -1:, 1:] - heading[:, :1, 1:]).abs().expand_as(held)
+    assert float(turn[held].max()) < 1e-5  # holding ships keep their heading under hard rudder
+    assert float(turn[~held & present[:, None, :].expand_as(held)].max()) > 0.01
+
+
 def test_targets_hold_mode_makes_targets_scripted_and_silent():
     env = ShipCollisionEnv(4, n_ships=2, file="imazu", file_targets="hold", seed=0)
     env.reset()

@@ -143,14 +143,33 @@ OBS_DIMS = {"speaker": 3, "listener": 11}
 ACTION_DIMS = {"speaker": 3, "listener": 5}
 
 
-def make_mpe2_env(max_cycles: int, discrete_actions: bool = False):
-    """One mpe2 ``simple_speaker_listener_v4`` parallel env that never renders."""
+def _integrate_velocity_first(world, p_force: list) -> None:
+    """openai/multiagent-particle-envs' ``World.integrate_state`` order (the MADDPG paper's
+    env): v ← (1 − damping)·v + (F / m)·dt, then p ← p + v·dt, so this step's force already
+    moves the entity. mpe2 moves p with the old v first. No entity here has a max speed."""
+    for entity, force in zip(world.entities, p_force, strict=True):
+        if not entity.movable:
+            continue
+        velocity = entity.state.p_vel * (1.0 - world.damping)
+        if force is not None:
+            velocity = velocity + (force / entity.mass) * world.dt
+        entity.state.p_vel = velocity
+        entity.state.p_pos = entity.state.p_pos + velocity * world.dt
+
+
+def make_mpe2_env(max_cycles: int, discrete_actions: bool = False, integrator: str = "mpe2"):
+    """One mpe2 ``simple_speaker_listener_v4`` parallel env that never renders;
+    ``integrator="openai"``: its world integrates velocity first
+    (:func:`_integrate_velocity_first`)."""
     env = simple_speaker_listener_v4.parallel_env(
         max_cycles=max_cycles, continuous_actions=not discrete_actions
     )
     # We never render: drop the 700×700 pygame surface every mpe2 env allocates (≈ 2 MB each,
     # 2 GB for a 1000-episode evaluation). With it gone, ``close()`` also skips ``pygame.quit()``.
     env.unwrapped.screen = None
+    if integrator == "openai":
+        world = env.unwrapped.world
+        world.integrate_state = partial(_integrate_velocity_first, world)
     return env
 
 
@@ -240,13 +259,16 @@ class MPEBatchEnv(SpeakerListenerTask, EnvBase):
         listener_action: str = "xy",
         device: str | torch.device = "cpu",
         discrete_actions: bool = False,
+        integrator: str = "mpe2",
     ):
         super().__init__(batch_size=(num_envs,), device=device)
         self.max_steps = int(max_cycles)
         self.reach_distance = float(reach_distance)
         self.listener_action = listener_action
         self.discrete_actions = discrete_actions
-        self._envs = [make_mpe2_env(max_cycles, discrete_actions) for _ in range(num_envs)]
+        self._envs = [
+            make_mpe2_env(max_cycles, discrete_actions, integrator) for _ in range(num_envs)
+        ]
         self._obs = {g: np.zeros((num_envs, 1, d), np.float32) for g, d in OBS_DIMS.items()}
         self._make_specs(num_envs)
 
@@ -300,6 +322,7 @@ class MPEBatchEnv(SpeakerListenerTask, EnvBase):
             cfg.listener_action,
             device,
             cfg.discrete_actions,
+            cfg.integrator,
         )
 
     def _set_seed(self, seed: int | None) -> None:

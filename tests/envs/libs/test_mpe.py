@@ -212,6 +212,7 @@ def test_metrics_target_reach():
         ({"reach_distance": "far"}, "scenario.reach_distance"),
         ({"n_landmarks": 4}, "scenario.n_landmarks is not a field"),
         ({"listener_action": "polar"}, "scenario.listener_action"),
+        ({"integrator": "rk4"}, "scenario.integrator='rk4' is unknown: choose one of mpe2, openai"),
     ],
 )
 def test_bad_scenario_value_is_a_config_error(fields, match):

@@ -102,6 +102,31 @@ def test_listener_moves_and_hears_as_in_mpe2(mode, dims):
     assert vmas_env.base_env.categorical_groups == expected
 
 
+@pytest.mark.parametrize("integrator", ["mpe2", "openai"])
+def test_the_listener_moves_one_step_later_on_mpe2_unless_openai_integrates(integrator):
+    """mpe2 moves positions with the previous step's velocity (PettingZoo #965); openai's MPE
+    and VMAS with the new one: under the same actions the listener's displacements (read from
+    a landmark's relative position) agree with ``integrator=openai`` and lag by one step on
+    mpe2's own."""
+    vmas_env = make_vmas_env(num_envs=3, seed=0)
+    mpe_env = make_env(
+        {"name": "mpe_speaker_listener", "integrator": integrator}, num_envs=3, seed=0
+    )
+    shifts = []
+    for env in (vmas_env, mpe_env):
+        td = env.rollout(10, _random_policy(3, 2, seed=1), break_when_any_done=False)
+        before = td.get(("listener", "observation"))[..., 0, 2:4]
+        after = td.get(("next", "listener", "observation"))[..., 0, 2:4]
+        shifts.append(before - after)  # the listener's displacement [3, 10, 2]
+    twin, mpe = shifts
+    assert float(twin.abs().min()) > 0.0
+    if integrator == "openai":
+        torch.testing.assert_close(mpe, twin, atol=1e-5, rtol=1e-5)
+    else:
+        torch.testing.assert_close(mpe[:, 0], torch.zeros_like(mpe[:, 0]))  # starts at rest
+        torch.testing.assert_close(mpe[:, 1:], twin[:, :-1], atol=1e-5, rtol=1e-5)
+
+
 def test_seed_reproducible_and_rng_state_round_trip():
     env = make_vmas_env(num_envs=4, seed=None)
     policy = _random_policy(4, 2)
