@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from collections import defaultdict
 from pathlib import Path
@@ -62,6 +63,27 @@ SATURATION = 0.9
 def read(name: str) -> dict:
     """``experiments/results/<name>.json``; FileNotFoundError where it is not there."""
     return json.loads((RESULTS / f"{name}.json").read_text())
+
+
+def parse_policy_args(description: str, argv: list[str] | None) -> argparse.Namespace:
+    """The command line of a script that scores policies: run or model directories,
+    ``--episodes`` (1000) held-out episodes from ``--seed`` (20 000)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("policies", nargs="+", type=Path)
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=20_000, help="held-out evaluation seed")
+    return parser.parse_args(argv)
+
+
+def write_policy_rows(name: str, fresh: list[dict], **extra) -> None:
+    """``experiments/results/<name>.json`` with ``fresh`` rows in place of the earlier rows of
+    the same ``policy`` (the others kept) under ``runs``, and ``extra`` entries beside them."""
+    path = RESULTS / f"{name}.json"
+    named = {r["policy"] for r in fresh}
+    kept = read(name)["runs"] if path.is_file() else []
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    rows = [r for r in kept if r["policy"] not in named] + fresh
+    path.write_text(json.dumps({"runs": rows, **extra}, indent=1) + "\n")
 
 
 def load(exp: str) -> list[dict] | None:

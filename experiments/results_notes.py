@@ -343,7 +343,15 @@ def x12() -> SimpleNamespace:
 
     twin_runs = read("X12_vmas")["runs"]
     nstep = ("maddpg_onehot_nstep5", "maddpg_onehot_nstep5_signalling")
-    twin_names = ("maddpg_onehot", "mappo", "ippo", *nstep, "maddpg_comm")
+    twin_names = (
+        "maddpg_onehot",
+        "mappo",
+        "mappo_envs32",
+        "ippo",
+        *nstep,
+        "maddpg_comm",
+        "maddpg_comm_iddpg",
+    )
     twin = {name: finals(twin_runs, name) for name in twin_names}
     diagnosis = read("X12_diagnosis")
     coded: dict[str, list[bool]] = defaultdict(list)  # per run name, per seed
@@ -373,6 +381,10 @@ def x12() -> SimpleNamespace:
         signalling=group("maddpg_onehot_signalling"),
         reference=group("maddpg_reference"),
         mappo=group("mappo"),
+        mappo_openai=group("mappo_openai"),
+        mappo_openai_envs64=group("mappo_openai_envs64"),
+        mappo_envs64=group("mappo_envs64"),
+        transfer={r["policy"]: SimpleNamespace(**r) for r in read("X12_transfer")["runs"]},
         ippo=group("ippo"),
         continuous=group("maddpg_lr5e-4"),
         twin={

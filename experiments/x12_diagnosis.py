@@ -23,18 +23,15 @@ earlier entries, the others are kept.
 
 from __future__ import annotations
 
-import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 import torch
+from results_data import parse_policy_args, write_policy_rows
 
 from marine_rl.envs.libs.mpe import mpe_distance
 from marine_rl.experiment import evaluate_checkpoint
 
-ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "experiments" / "results"
 QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
 #: the listener's moves in mpe2's order [no-op, −x, +x, −y, +y] as force directions u
 MOVES = np.array([[0, 0], [-1, 0], [1, 0], [0, -1], [0, 1]], dtype=float)
@@ -95,23 +92,14 @@ def oracle(one_hot: bool, episodes: int, seed: int, steps: int = 25) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("policies", nargs="+", type=Path)
-    parser.add_argument("--episodes", type=int, default=1000)
-    parser.add_argument("--seed", type=int, default=20_000, help="held-out evaluation seed")
-    args = parser.parse_args(argv)
+    args = parse_policy_args(__doc__.splitlines()[0], argv)
     torch.set_num_threads(1)
-    path = RESULTS / "X12_diagnosis.json"
     fresh = [diagnose(p, args.episodes, args.seed) for p in args.policies]
-    named = {r["policy"] for r in fresh}
-    kept = json.loads(path.read_text())["runs"] if path.is_file() else []
-    out = {
-        "runs": [r for r in kept if r["policy"] not in named] + fresh,
+    oracles = {
         "oracle_one_hot": oracle(True, 100_000, args.seed),
         "oracle_fractional": oracle(False, 100_000, args.seed),
     }
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(out, indent=1) + "\n")
+    write_policy_rows("X12_diagnosis", fresh, **oracles)
     for r in fresh:
         print(
             f"{r['policy']}: reach {r['success_rate']:.1%}, final distance "
@@ -119,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['nearest_is_goal']:.1%}, words by goal {r['words_by_goal']}"
         )
     for kind in ("one_hot", "fractional"):
-        o = out[f"oracle_{kind}"]
+        o = oracles[f"oracle_{kind}"]
         print(
             f"oracle, {kind} moves: reach {o['success_rate']:.1%}, final distance "
             f"{o['final_distance_mean']:.3f}, return {o['return_mean']:.2f}"

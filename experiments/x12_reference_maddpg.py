@@ -38,37 +38,25 @@ import argparse
 import json
 import time
 from pathlib import Path
-from types import MethodType
 
 import numpy as np
 import torch
-from mpe2 import simple_speaker_listener_v4
 from torch import nn
+
+from marine_rl.envs.libs.mpe import make_mpe2_env
 
 AGENTS = ("speaker_0", "listener_0")
 RESULTS = Path(__file__).resolve().parent / "results"
 REACH = 0.075 + 0.04
 
 
-def openai_integrate(world, p_force) -> None:
-    """openai MPE's ``World.integrate_state``: velocity first, then position with it."""
-    for i, entity in enumerate(world.entities):
-        if not entity.movable:
-            continue
-        entity.state.p_vel = entity.state.p_vel * (1 - world.damping)
-        if p_force[i] is not None:
-            entity.state.p_vel = entity.state.p_vel + p_force[i] / entity.mass * world.dt
-        entity.state.p_pos = entity.state.p_pos + entity.state.p_vel * world.dt
-
-
 def make_envs(n: int, physics: str, seed: int) -> list:
+    """``n`` mpe2 envs (``physics``: mpe2's integration order or openai's, velocity first:
+    the one env helper taken from the framework, physics only)."""
     envs = []
     for i in range(n):
-        env = simple_speaker_listener_v4.parallel_env(max_cycles=25, continuous_actions=True)
+        env = make_mpe2_env(25, discrete_actions=False, integrator=physics)
         env.reset(seed=seed + i)
-        if physics == "openai":
-            world = env.unwrapped.world
-            world.integrate_state = MethodType(openai_integrate, world)
         envs.append(env)
     return envs
 
