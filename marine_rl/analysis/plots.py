@@ -42,8 +42,9 @@ def learning_curves(
         if r["curve"]:
             by_name[r["name"]].append(r["curve"])
     fig, ax = plt.subplots(figsize=(6.0, 3.6), dpi=120)
+    many = len(by_name) > 10  # past the default cycle's 10 colours: tab20's dark, then light
     for i, (name, curves) in enumerate(sorted(by_name.items())):
-        color = f"C{i}"
+        color = plt.get_cmap("tab20")((2 * i) % 20 + (2 * i) // 20 % 2) if many else f"C{i}"
         steps = min(len(c) for c in curves)
         frames = np.array([p[0] for p in curves[0][:steps]]) / 1e3
         values = np.array([[p[1] for p in c[:steps]] for c in curves]) * 100
