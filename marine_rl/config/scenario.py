@@ -110,10 +110,6 @@ class EncounterConfig:
     # at least ring_min_gap_deg (all ships still reach P together)
     ring_bearings: str = param("even", choices=("even", "random"))
     ring_min_gap_deg: float = param(15.0, 0.0, 60.0)
-    # each episode's geometry (start radii, goal distances, every gap) scaled about P by a
-    # factor drawn uniformly in [1, geometry_scale_max]; headings and speeds kept. 1: the
-    # paper's distances (raise max_steps with it: the trips grow by the same factor)
-    geometry_scale_max: float = param(1.0, 1.0, 10.0)
 
     def check(self, prefix: str = "scenario.") -> None:
         """Rules that tie the sampler's fields together."""
@@ -189,6 +185,10 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # [2, n_ships]); the env's other ships are absent (far away, silent, masked: the
     # ("ships", "present") observation); None: always n_ships
     fleet_sizes: list[int] | None = None
+    # the env's sampler episodes: geometry (start radii, goal distances, every gap) scaled
+    # about P by a factor drawn uniformly in [1, geometry_scale_max]; headings and speeds
+    # kept. 1: the paper's distances (raise max_steps with it: trips grow by the same factor)
+    geometry_scale_max: float = param(1.0, 1.0, 10.0)
     # the sampler's episodes: every ship but the first holds course and speed and stays silent
     # (a target that neither manoeuvres nor talks) with this probability; 0: all learned
     hold_prob: float = param(0.0, 0.0, 1.0)

@@ -162,6 +162,7 @@ class ShipCollisionEnv(ShipEnvBase):
             r_safe=cfg.r_safe,
             scripted=self._file is not None or cfg.fleet_sizes is not None or cfg.hold_prob > 0,
             fleet_sizes=None if cfg.fleet_sizes is None else tuple(cfg.fleet_sizes),
+            geometry_scale_max=cfg.geometry_scale_max,
             hold_prob=cfg.hold_prob,
             pid_kp=pid.kp,
             pid_kd=pid.kd,
@@ -272,7 +273,7 @@ class ShipCollisionEnv(ShipEnvBase):
         sampler = (
             fleet_uniforms(n) if self.constants.fleet_sizes is None else mixed_fleet_uniforms(n)
         )
-        scaled = self.encounter_cfg.geometry_scale_max > 1.0  # one uniform for the scale
+        scaled = self.constants.geometry_scale_max > 1.0  # one uniform for the scale
         roles = n if self.constants.hold_prob > 0.0 else 0  # one per ship for its role
         draws = sampler + int(scaled) + roles + (0 if self._file is None else 2 + n)
         uniforms = self._rand(draws, self.num_envs)

@@ -78,6 +78,7 @@ class Constants(NamedTuple):
     r_safe: float
     scripted: bool  # episodes may have scripted or absent ships (a file, fleet_sizes)
     fleet_sizes: tuple[int, ...] | None  # the mix of fleet sizes
+    geometry_scale_max: float  # sampler episodes scaled about P by U[1, this]
     hold_prob: float  # P(a sampler ship but the first holds course, silent)
     pid_kp: float  # the scripted "pid" ships' rudder law (the PID baseline's defaults)
     pid_kd: float  # s
@@ -323,7 +324,7 @@ def _holding_targets(sample: dict, u: torch.Tensor, prob: float) -> dict:
 
 def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, file, draws):
     """New episodes from ``uniforms [fleet_uniforms(n) (+ 1) (+ n) (+ 2 + n), B]`` in the envs
-    of ``mask [B]``: the sampler's, then with ``cfg.geometry_scale_max`` > 1 one for its scale,
+    of ``mask [B]``: the sampler's, then with ``k.geometry_scale_max`` > 1 one for its scale,
     with ``k.hold_prob`` > 0 one per ship for its role; ``file``: None, or (case tensors,
     fraction, heading jitter [rad]) of a scenario file, whose draws are the last 2 + n
     uniforms; ``draws``: the noisy sensor's.
@@ -340,8 +341,8 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
         sample = mixed_fleet_from_uniforms(cfg, n, k.fleet_sizes, speed, uniforms[:n_sampler])
         present = sample.pop("present")
         sample["scripted"], sample["talks"] = torch.where(present, 0, ABSENT), present
-    if cfg.geometry_scale_max > 1.0:
-        sample = scale_about_meeting_point(sample, uniforms[n_sampler], cfg.geometry_scale_max)
+    if k.geometry_scale_max > 1.0:
+        sample = scale_about_meeting_point(sample, uniforms[n_sampler], k.geometry_scale_max)
         n_sampler += 1
     if k.hold_prob > 0.0:
         sample = _holding_targets(sample, uniforms[n_sampler : n_sampler + n].T, k.hold_prob)
