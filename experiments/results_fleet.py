@@ -1,6 +1,6 @@
-"""RESULTS.md rows F1–F4 (issue 17, beyond the paper): safe passing with the ego frame and AIS,
-the Imazu cases, one fleet policy at any N, the runtime safety filter; from the results files
-under experiments/results/.
+"""RESULTS.md rows F1–F5 (issue 17, beyond the paper): safe passing with the ego frame and AIS,
+the Imazu cases, one fleet policy at any N, the runtime safety filter, the learning cost against
+N; from the results files under experiments/results/.
 
 - F1: ``F1.json`` (experiments/seeds.py) and ``F1_shipped.json`` (the shipped two-ship policy
   re-scored with the same metrics: ``python -m marine_rl.evaluate collision_maddpg
@@ -10,14 +10,21 @@ under experiments/results/.
 - F3: ``F3.json``: per fleet size the evaluation JSON of the fleet policy.
 - F4: ``F4.json``: per policy and setting (a fleet size, or a scenario file and mode) the
   evaluation JSON without (``none``) and with (``rudder``) the safety filter.
+- F5: ``F5.json`` (experiments/seeds.py, runs named ``maddpg_fleet_n<N>``): the frames to the
+  first training-time evaluation at or above ``LEVEL``, beside the fixed-N path's runs of X6
+  (N = 2) and X11 (N = 3, 4, 6; per N the longest-trained).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import results_figures as figures
-from results_data import RESULTS, load, pct, read, summarise, worst_encounter
+from results_data import FIGURES, RESULTS, load, pct, read, ships, summarise, worst_encounter
 
+from marine_rl.analysis.plots import frames_to_level
+
+#: F5's success level: the frames to the first training-time evaluation at or above it
+LEVEL = 0.9
 #: scenario.file_targets -> how the row names the mode
 MODES = {"file": "every ship learned", "hold": "targets hold course and stay silent"}
 
@@ -135,6 +142,50 @@ def row_f4(data: dict) -> str:
     return "<br>".join(_f4_entry(e) for e in data["evaluations"])
 
 
+def _reach(runs: list[dict]) -> dict[int, list[tuple[float | None, float]]]:
+    """Per fleet size, each seed's (frames of its first evaluation at or above ``LEVEL`` or
+    None, frames trained); per size only the longest-trained run name."""
+    longest: dict[int, list[dict]] = {}
+    for r in runs:
+        n = ships(r["name"]) if "_n" in r["name"] else 2
+        best = longest.get(n)
+        if best is None or r["final"]["frames"] > best[0]["final"]["frames"]:
+            longest[n] = [x for x in runs if x["name"] == r["name"]]
+    return {
+        n: [
+            (next((f for f, s in r["curve"] if s >= LEVEL), None), r["final"]["frames"]) for r in rs
+        ]
+        for n, rs in sorted(longest.items())
+    }
+
+
+def _frames(k: float) -> str:
+    return f"{k / 1e6:.2f}M" if k >= 1e6 else f"{k / 1e3:.0f}k"
+
+
+def row_f5(fleet: dict, fixed: dict) -> str:
+    """Per series and N: the seeds' frames to ``LEVEL`` (or "not in <budget>")."""
+    parts = []
+    for label, by_size in (("fleet policy (F1 recipe)", fleet), ("fixed-N path (X6, X11)", fixed)):
+        cells = []
+        for n, seeds in by_size.items():
+            each = ", ".join(
+                _frames(f) if f is not None else f"not in {_frames(b)}" for f, b in seeds
+            )
+            cells.append(f"N = {n}: {each}")
+        parts.append(f"**{label}**: " + "; ".join(cells))
+    return "<br>".join(parts)
+
+
+def f5_figure(fleet: dict, fixed: dict) -> str:
+    frames_to_level(
+        {"fleet policy, F1 recipe (F5)": fleet, "fixed-N path, paper scenario (X6, X11)": fixed},
+        FIGURES / "F5.png",
+        f"F5: frames to the first evaluation at {LEVEL:.0%} success",
+    )
+    return figures.link("F5")
+
+
 def cells() -> tuple[dict[str, str], dict[str, str]]:
     """The "ours" and figure cells of the F rows (a row without its file says so)."""
     ours, figure = {}, {}
@@ -149,4 +200,11 @@ def cells() -> tuple[dict[str, str], dict[str, str]]:
     figure["F3"] = ""
     ours["F4"] = row_f4(read("F4")) if (RESULTS / "F4.json").is_file() else "not run yet"
     figure["F4"] = ""
+    runs = load("F5")
+    if runs:
+        fixed = _reach([r for r in load("X6") if r["name"] == "maddpg"] + load("X11"))
+        fleet = _reach(runs)
+        ours["F5"], figure["F5"] = row_f5(fleet, fixed), f5_figure(fleet, fixed)
+    else:
+        ours["F5"], figure["F5"] = "not run yet", ""
     return ours, figure

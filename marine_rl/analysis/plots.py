@@ -119,3 +119,35 @@ def grouped_bars(
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, axis="y")
     return save_figure(fig, path)
+
+
+def frames_to_level(
+    series: dict[str, dict[int, list[tuple[float | None, float]]]],
+    path: Path,
+    title: str,
+    xlabel: str = "ships N",
+    ylabel: str = "frames to the level [k]",
+) -> Path:
+    """The learning cost against a size: per series and size the seeds' ``(frames at which the
+    level was first reached or None, frames trained)``. Reached seeds are dots joined through
+    their median (where more than half reached); seeds that never reached it are open triangles
+    at their budget (a lower bound). Log scale."""
+    fig, ax = plt.subplots(figsize=(5.0, 3.4), dpi=120)
+    for i, (label, by_size) in enumerate(series.items()):
+        sizes = sorted(by_size)
+        medians = []
+        for n in sizes:
+            hit = [f / 1e3 for f, _ in by_size[n] if f is not None]
+            miss = [b / 1e3 for f, b in by_size[n] if f is None]
+            ax.plot([n] * len(hit), hit, ".", color=f"C{i}", ms=5, alpha=0.6)
+            ax.plot([n] * len(miss), miss, "^", mfc="none", color=f"C{i}", ms=7)
+            runs = sorted([*hit, *[np.inf] * len(miss)])
+            medians.append(np.median(runs) if len(hit) > len(miss) else np.nan)
+        ax.plot(sizes, medians, "s-", color=f"C{i}", ms=4, label=f"{label}, median")
+    ax.plot([], [], "^", mfc="none", color="k", label="not reached (at its budget)")
+    ax.set_xticks(sorted({n for by_size in series.values() for n in by_size}))
+    ax.set(xlabel=xlabel, ylabel=ylabel, yscale="log")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return save_figure(fig, path)

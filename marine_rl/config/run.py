@@ -29,6 +29,7 @@ RESUMABLE_FIELDS = (
     "final_eval_episodes",
     "eval_seed",
     "keep_best",
+    "stop_at_success",
     "checkpoint_interval",
     "threads",
     "progress",
@@ -104,6 +105,9 @@ class ExperimentConfig:
     # also keep the policy of the best training-time evaluation (best.pt) and score it on the
     # final evaluation's episodes (eval_best.json)
     keep_best: bool = False
+    # stop training once a training-time evaluation reaches this success rate (frames-to-
+    # threshold studies); the final evaluation still runs, eval.json records the frames
+    stop_at_success: float | None = param(None, 0, 1)
     output_dir: str | None = None  # None: Hydra's run dir
     loggers: list[str] = param(["tensorboard"], choices=("tensorboard", "csv"))
     log_animation: bool = False  # log an animation of one final-evaluation episode

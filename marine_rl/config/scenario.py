@@ -192,6 +192,10 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # the sampler's episodes: every ship but the first holds course and speed and stays silent
     # (a target that neither manoeuvres nor talks) with this probability; 0: all learned
     hold_prob: float = param(0.0, 0.0, 1.0)
+    # the sampler's ring episodes (N > 2): every ship but the first is slow (speed and
+    # revolutions x U[overtaken_speed_ratio_min, _max], starting that much nearer P so it still
+    # arrives with the others, as Imazu's slow targets) with this probability; 0: all at speed
+    ring_slow_prob: float = param(0.0, 0.0, 1.0)
 
     def check(self, prefix: str = "scenario.") -> None:
         ShipScenarioConfig.check(self, prefix)

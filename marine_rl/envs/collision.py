@@ -164,6 +164,7 @@ class ShipCollisionEnv(ShipEnvBase):
             fleet_sizes=None if cfg.fleet_sizes is None else tuple(cfg.fleet_sizes),
             geometry_scale_max=cfg.geometry_scale_max,
             hold_prob=cfg.hold_prob,
+            ring_slow_prob=cfg.ring_slow_prob,
             pid_kp=pid.kp,
             pid_kd=pid.kd,
         )
@@ -273,9 +274,10 @@ class ShipCollisionEnv(ShipEnvBase):
         sampler = (
             fleet_uniforms(n) if self.constants.fleet_sizes is None else mixed_fleet_uniforms(n)
         )
+        slow = n if self.constants.ring_slow_prob > 0.0 else 0  # one per ship for its speed
         scaled = self.constants.geometry_scale_max > 1.0  # one uniform for the scale
         roles = n if self.constants.hold_prob > 0.0 else 0  # one per ship for its role
-        draws = sampler + int(scaled) + roles + (0 if self._file is None else 2 + n)
+        draws = sampler + slow + int(scaled) + roles + (0 if self._file is None else 2 + n)
         uniforms = self._rand(draws, self.num_envs)
         fields, ep, out = self._restart_fn(
             self.constants,

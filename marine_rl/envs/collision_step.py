@@ -80,6 +80,7 @@ class Constants(NamedTuple):
     fleet_sizes: tuple[int, ...] | None  # the mix of fleet sizes
     geometry_scale_max: float  # sampler episodes scaled about P by U[1, this]
     hold_prob: float  # P(a sampler ship but the first holds course, silent)
+    ring_slow_prob: float  # P(a ring ship but the first is slow, arriving at P with the rest)
     pid_kp: float  # the scripted "pid" ships' rudder law (the PID baseline's defaults)
     pid_kd: float  # s
 
@@ -322,10 +323,35 @@ def _holding_targets(sample: dict, u: torch.Tensor, prob: float) -> dict:
     return {**sample, "scripted": torch.where(hold, HOLD, scripted), "talks": talks & ~hold}
 
 
+def _slow_ring_ships(sample: dict, u: torch.Tensor, prob: float, cfg) -> dict:
+    """``sample`` (P at the origin) with each ship but the first of a ring episode (more than
+    two ships present) made slow where ``u [B, n]`` < ``prob``: speed and revolutions × ρ,
+    ρ = ρ_min + (ρ_max − ρ_min)·u/prob from ``cfg.overtaken_speed_ratio_min/max``, its start
+    ρ times as far from P on the same bearing (it reaches P with the others, Imazu's slow
+    targets), its goal still ``cfg.goal_distance`` beyond P."""
+    B, n = sample["heading"].shape
+    scripted = sample.get("scripted", torch.zeros(B, n, dtype=torch.long, device=u.device))
+    ring = (scripted != ABSENT).sum(-1, keepdim=True) > 2
+    target = torch.arange(n, device=u.device) >= 1
+    slow = (u < prob) & target & ring & (scripted != ABSENT)
+    low, high = cfg.overtaken_speed_ratio_min, cfg.overtaken_speed_ratio_max
+    ratio = torch.where(slow, low + (high - low) * u / prob, 1.0)
+    beyond = cfg.goal_distance * colregs.heading_vector(sample["heading"])
+    return {
+        **sample,
+        "position": sample["position"] * ratio.unsqueeze(-1),
+        "goal": (sample["goal"] - beyond) * ratio.unsqueeze(-1) + beyond,
+        "radius": sample["radius"] * ratio,
+        "speed": sample["speed"] * ratio,
+        "rev_fraction": sample["rev_fraction"] * ratio,
+    }
+
+
 def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, file, draws):
-    """New episodes from ``uniforms [fleet_uniforms(n) (+ 1) (+ n) (+ 2 + n), B]`` in the envs
-    of ``mask [B]``: the sampler's, then with ``k.geometry_scale_max`` > 1 one for its scale,
-    with ``k.hold_prob`` > 0 one per ship for its role; ``file``: None, or (case tensors,
+    """New episodes from ``uniforms [fleet_uniforms(n) (+ n) (+ 1) (+ n) (+ 2 + n), B]`` in
+    the envs of ``mask [B]``: the sampler's, then with ``k.ring_slow_prob`` > 0 one per ship
+    for its speed, with ``k.geometry_scale_max`` > 1 one for the scale, with ``k.hold_prob``
+    > 0 one per ship for its role; ``file``: None, or (case tensors,
     fraction, heading jitter [rad]) of a scenario file, whose draws are the last 2 + n
     uniforms; ``draws``: the noisy sensor's.
 
@@ -341,6 +367,10 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
         sample = mixed_fleet_from_uniforms(cfg, n, k.fleet_sizes, speed, uniforms[:n_sampler])
         present = sample.pop("present")
         sample["scripted"], sample["talks"] = torch.where(present, 0, ABSENT), present
+    if k.ring_slow_prob > 0.0:
+        u_slow = uniforms[n_sampler : n_sampler + n].T
+        sample = _slow_ring_ships(sample, u_slow, k.ring_slow_prob, cfg)
+        n_sampler += n
     if k.geometry_scale_max > 1.0:
         sample = scale_about_meeting_point(sample, uniforms[n_sampler], k.geometry_scale_max)
         n_sampler += 1

@@ -277,13 +277,21 @@ class Experiment:
             logger = RunLogger(self.run_dir, exp.loggers, run.to_dict(), text_log="train.log")
             try:
                 summary: dict[str, Any] = {}
-                if self.algo.trainable and self.counters["frames"] < exp.frames:
+                if self.algo.trainable and not self._finished():
                     self._loop(logger)
-                if self.counters["frames"] >= exp.frames or not self.algo.trainable:
+                if self._finished() or not self.algo.trainable:
                     summary = self._final(logger)
             finally:
                 logger.close()
         return summary
+
+    def _finished(self) -> bool:
+        """Whether training is over: the budget spent, or ``experiment.stop_at_success``
+        reached (``counters["stopped_at_success"]``, kept in the checkpoint)."""
+        return (
+            self.counters["frames"] >= self.config.experiment.frames
+            or "stopped_at_success" in self.counters
+        )
 
     def _final(self, logger: RunLogger) -> dict[str, Any]:
         run, exp = self.config, self.config.experiment
@@ -393,12 +401,16 @@ class Experiment:
                     ):
                         counters.update(best_success=summary["success_rate"], best_frames=step)
                         save_checkpoint(self.run_dir / BEST_NAME, self._policy_payload(step))
+                    level = exp.stop_at_success
+                    if level is not None and summary["success_rate"] >= level:
+                        counters["stopped_at_success"] = summary["success_rate"]
+                        LOG.info("eval success reached %.3f at frames %d: stopping", level, step)
                 bar.update(batch.numel())
                 bar.set_postfix(
                     ret=f"{train.get('episode_return', float('nan')):.1f}",
                     success=f"{summary.get('success_rate', float('nan')):.2f}",
                 )
-                finished = step >= exp.frames
+                finished = self._finished()
                 if (
                     finished
                     or stop.requested

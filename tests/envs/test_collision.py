@@ -129,6 +129,36 @@ def test_geometry_scale_scales_each_episode_about_the_meeting_point(kwargs):
     torch.testing.assert_close(wide.goal[present], (base.goal * per_env[..., None])[present])
 
 
+@pytest.mark.parametrize("kwargs", [{"n_ships": 4}, {"n_ships": 6, "fleet_sizes": [2, 4, 6]}])
+def test_ring_slow_prob_makes_ring_targets_slow_and_nearer_p_on_the_same_bearing(kwargs):
+    """scenario.ring_slow_prob: in ring episodes each ship but the first is, with that
+    probability (a binomial share within 4 sigma), the default sampler's ship with speed and
+    revolutions x rho in [rho_min, rho_max] and its start rho times as far from P, its goal
+    still goal_distance beyond P; every other ship, and two-ship episodes, unchanged."""
+    p, B = 0.4, 1000
+    base = ShipCollisionEnv(B, seed=3, **kwargs)
+    slow = ShipCollisionEnv(B, seed=3, ring_slow_prob=p, **kwargs)
+    base.reset(), slow.reset()
+    s0, s1 = base.ship_state, slow.ship_state
+    rho = slow.rev_limit / base.rev_limit
+    ring = (s0[..., :2].norm(dim=-1) < 1e4).sum(-1, keepdim=True) > 2  # absent ships sail far
+    changed = rho < 1.0
+    assert not bool(changed[:, 0].any()) and not bool((changed & ~ring).any())
+    targets = ring.expand_as(changed)[:, 1:] & (s0[:, 1:, :2].norm(dim=-1) < 1e4)
+    share, m = float(changed[:, 1:][targets].float().mean()), int(targets.sum())
+    assert abs(share - p) < 4 * math.sqrt(p * (1 - p) / m)
+    cfg = slow.encounter_cfg
+    r = rho[changed]
+    assert float(r.min()) >= cfg.overtaken_speed_ratio_min - 1e-6
+    assert float(r.max()) <= cfg.overtaken_speed_ratio_max + 1e-6
+    torch.testing.assert_close(s1[..., PSI], s0[..., PSI])
+    torch.testing.assert_close(s1[..., U], s0[..., U] * rho)
+    torch.testing.assert_close(s1[..., :2], s0[..., :2] * rho.unsqueeze(-1))
+    psi = s0[..., PSI]
+    beyond = cfg.goal_distance * torch.stack((torch.cos(psi), torch.sin(psi)), -1)
+    torch.testing.assert_close(slow.goal, (base.goal - beyond) * rho.unsqueeze(-1) + beyond)
+
+
 # ---- partial resets ------------------------------------------------------------------------------
 @pytest.mark.parametrize("n_ships", [2, 3])
 def test_partial_reset_changes_only_reset_envs(n_ships):

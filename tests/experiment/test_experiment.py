@@ -99,6 +99,19 @@ def test_run_writes_its_outputs_and_resumes_from_its_checkpoint(tmp_path):
     assert load_checkpoint(tmp_path)["counters"]["iterations"] == 3
 
 
+def test_stop_at_success_ends_training_at_the_first_evaluation_that_reaches_it(tmp_path):
+    """``experiment.stop_at_success``: the run stops after the evaluation that reaches the level
+    (any success reaches 0), still writes its final evaluation, and a rerun trains no further."""
+    summary = train(raw(frames=500, stop_at_success=0.0, loggers=["csv"]), tmp_path)
+    assert summary["frames"] == 100  # one batch of 4 envs x 25 steps, then the evaluation
+    ckpt = load_checkpoint(tmp_path)
+    assert ckpt["counters"]["iterations"] == 1 and "stopped_at_success" in ckpt["counters"]
+    again = train(raw(frames=500, stop_at_success=0.0, loggers=["csv"]), tmp_path)
+    assert again["frames"] == 100 and load_checkpoint(tmp_path)["counters"]["iterations"] == 1
+    with pytest.raises(ConfigError, match=r"experiment\.stop_at_success=1\.5 is out of range"):
+        Experiment(raw(stop_at_success=1.5), tmp_path)
+
+
 def test_state_dict_round_trip(tmp_path):
     exp = Experiment(raw(), tmp_path)
     with torch.no_grad():
