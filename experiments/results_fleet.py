@@ -142,21 +142,30 @@ def row_f4(data: dict) -> str:
     return "<br>".join(_f4_entry(e) for e in data["evaluations"])
 
 
-def _reach(runs: list[dict]) -> dict[int, list[tuple[float | None, float]]]:
+def _reach(runs: list[dict]) -> dict[int, list[tuple[float | None, float, float | None]]]:
     """Per fleet size, each seed's (frames of its first evaluation at or above ``LEVEL`` or
-    None, frames trained); per size only the longest-trained run name."""
+    None, frames trained, wall clock to it [s] where the file has it); per size only the
+    longest-trained run name."""
     longest: dict[int, list[dict]] = {}
     for r in runs:
         n = ships(r["name"]) if "_n" in r["name"] else 2
         best = longest.get(n)
         if best is None or r["final"]["frames"] > best[0]["final"]["frames"]:
             longest[n] = [x for x in runs if x["name"] == r["name"]]
-    return {
-        n: [
-            (next((f for f, s in r["curve"] if s >= LEVEL), None), r["final"]["frames"]) for r in rs
-        ]
-        for n, rs in sorted(longest.items())
-    }
+    out = {}
+    for n, rs in sorted(longest.items()):
+        out[n] = []
+        for r in rs:
+            i = next((i for i, (_, v) in enumerate(r["curve"]) if v >= LEVEL), None)
+            seconds = r.get("curve_seconds")
+            out[n].append(
+                (
+                    None if i is None else r["curve"][i][0],
+                    r["final"]["frames"],
+                    None if i is None or not seconds else seconds[i],
+                )
+            )
+    return out
 
 
 def _frames(k: float) -> str:
@@ -164,13 +173,17 @@ def _frames(k: float) -> str:
 
 
 def row_f5(fleet: dict, fixed: dict) -> str:
-    """Per series and N: the seeds' frames to ``LEVEL`` (or "not in <budget>")."""
+    """Per series and N: the seeds' frames to ``LEVEL`` (or "not in <budget>"), with the wall
+    clock where recorded."""
     parts = []
     for label, by_size in (("fleet policy (F1 recipe)", fleet), ("fixed-N path (X6, X11)", fixed)):
         cells = []
         for n, seeds in by_size.items():
             each = ", ".join(
-                _frames(f) if f is not None else f"not in {_frames(b)}" for f, b in seeds
+                f"not in {_frames(b)}"
+                if f is None
+                else _frames(f) + (f" ({t / 60:.1f} min)" if t is not None else "")
+                for f, b, t in seeds
             )
             cells.append(f"N = {n}: {each}")
         parts.append(f"**{label}**: " + "; ".join(cells))
@@ -178,8 +191,15 @@ def row_f5(fleet: dict, fixed: dict) -> str:
 
 
 def f5_figure(fleet: dict, fixed: dict) -> str:
+    series = {
+        "fleet policy, F1 recipe (F5)": fleet,
+        "fixed-N path, paper scenario (X6, X11)": fixed,
+    }
     frames_to_level(
-        {"fleet policy, F1 recipe (F5)": fleet, "fixed-N path, paper scenario (X6, X11)": fixed},
+        {
+            label: {n: [(f, b) for f, b, _ in seeds] for n, seeds in by_size.items()}
+            for label, by_size in series.items()
+        },
         FIGURES / "F5.png",
         f"F5: frames to the first evaluation at {LEVEL:.0%} success",
     )
