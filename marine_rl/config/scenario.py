@@ -207,6 +207,11 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
             check_range(
                 f"{prefix}ring_min_gap_deg", self.ring_min_gap_deg, 0.0, limit, high_inclusive=False
             )
+        if self.ring_slow_prob > 0.0 and self.n_ships <= 2:  # rings need more than two ships
+            raise ConfigError(
+                f"{prefix}ring_slow_prob={self.ring_slow_prob} acts on rings of more than two "
+                f"ships: allowed with {prefix}n_ships >= 3 (now {self.n_ships})"
+            )
 
 
 @dataclass

@@ -157,6 +157,8 @@ def test_ring_slow_prob_makes_ring_targets_slow_and_nearer_p_on_the_same_bearing
     psi = s0[..., PSI]
     beyond = cfg.goal_distance * torch.stack((torch.cos(psi), torch.sin(psi)), -1)
     torch.testing.assert_close(slow.goal, (base.goal - beyond) * rho.unsqueeze(-1) + beyond)
+    with pytest.raises(ConfigError, match=r"ring_slow_prob=0\.4 acts on rings .*n_ships >= 3"):
+        ShipCollisionEnv(4, n_ships=2, ring_slow_prob=p)
 
 
 # ---- partial resets ------------------------------------------------------------------------------
