@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -136,6 +137,12 @@ def override(run: dict, key: str) -> str | None:
 def ships(name: str) -> int:
     """The fleet size in a run name such as ``maddpg_n4_1500k_best``."""
     return int(name.split("_n")[1].split("_")[0])
+
+
+def first_reached(run: dict, reached: Callable[[float], bool]) -> int | None:
+    """The index in ``run["curve"]`` (training-time evaluations, ``(frames, success)``) of the
+    first evaluation whose success ``reached`` accepts, or None."""
+    return next((i for i, (_, s) in enumerate(run["curve"]) if reached(s)), None)
 
 
 def level(name: str, prefix: str) -> float | None:

@@ -19,7 +19,17 @@ from __future__ import annotations
 
 import numpy as np
 import results_figures as figures
-from results_data import FIGURES, RESULTS, load, pct, read, ships, summarise, worst_encounter
+from results_data import (
+    FIGURES,
+    RESULTS,
+    first_reached,
+    load,
+    pct,
+    read,
+    ships,
+    summarise,
+    worst_encounter,
+)
 
 from marine_rl.analysis.plots import frames_to_level
 
@@ -156,7 +166,7 @@ def _reach(runs: list[dict]) -> dict[int, list[tuple[float | None, float, float 
     for n, rs in sorted(longest.items()):
         out[n] = []
         for r in rs:
-            i = next((i for i, (_, v) in enumerate(r["curve"]) if v >= LEVEL), None)
+            i = first_reached(r, lambda v: v >= LEVEL)
             seconds = r.get("curve_seconds")
             out[n].append(
                 (

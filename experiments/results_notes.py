@@ -16,6 +16,7 @@ from results_data import (
     by_name,
     encounters,
     finals,
+    first_reached,
     levels,
     mean,
     override,
@@ -217,8 +218,8 @@ def x10() -> SimpleNamespace:
 
 def _first(runs: list[dict], reached: Callable[[float], bool]) -> list[float]:
     """Of the runs whose training-time evaluations get there: the frames of the first that does."""
-    out = [next((f for f, s in r["curve"] if reached(s)), None) for r in runs]
-    return [f for f in out if f is not None]
+    out = [first_reached(r, reached) for r in runs]
+    return [r["curve"][i][0] for r, i in zip(runs, out, strict=True) if i is not None]
 
 
 def _fleet(runs: list[dict]) -> SimpleNamespace:
@@ -268,7 +269,7 @@ def _reached(runs: list[dict], level: float) -> str:
     the wall clock where the run's file has it (``curve_seconds``)."""
     out = []
     for r in runs:
-        i = next((i for i, (_, s) in enumerate(r["curve"]) if s >= level), None)
+        i = first_reached(r, lambda s: s >= level)
         if i is None:
             out.append("not reached")
             continue
