@@ -1,13 +1,15 @@
 """Collect the fleet evaluations of RESULTS.md's F2, F3 and F4 rows.
 
-    python experiments/fleet_eval.py sizes <policy> --sizes 2,3,4,6,8,10 [--episodes 1000]
+    python experiments/fleet_eval.py sizes <policy> [<policy> ...] --sizes 2,3,4,6,8,10
+                                     [--episodes 1000] [--label NAME] [--trained TEXT]
     python experiments/fleet_eval.py imazu <policy> [<policy> ...] [--modes file,hold]
                                      [--file imazu]
     python experiments/fleet_eval.py safety <policy> [<policy> ...] --sizes 2,4,8
                                      [--episodes 2000] [--file imazu] [--modes file,hold]
 
-``sizes``: ``python -m marine_rl.evaluate <policy> scenario.n_ships=N`` for every N, into
-``experiments/results/F3.json``. ``imazu``: ``python -m marine_rl.evaluate <policy>
+``sizes``: ``python -m marine_rl.evaluate <policy> scenario.n_ships=N`` for every N and every
+policy given (the seeds of one recipe), as the entry ``--label`` of ``experiments/results/F3.json``
+(other entries kept). ``imazu``: ``python -m marine_rl.evaluate <policy>
 scenario.file=<file> scenario.file_targets=<mode>`` per policy and mode, into
 ``experiments/results/F2.json`` (other entries kept), and the first policy's per-case figure of
 the first mode as ``figures/F2_<file>.png``. ``safety``: each policy at each size (those it can
@@ -43,16 +45,23 @@ def evaluate(policy: str, *options: str, figure: str | None = None) -> dict:
 
 
 def sizes(args) -> None:
-    by_size = {}
-    for n in (int(s) for s in args.sizes.split(",")):
-        summary = evaluate(args.policies[0], f"scenario.n_ships={n}", f"episodes={args.episodes}")
-        by_size[str(n)] = summary
-        print(
-            f"N = {n}: success {summary['success_rate']:.3f}, collisions "
-            f"{summary['collision_rate']:.3f}"
-        )
-    out = {"policy": args.policies[0], "trained": args.trained, "by_size": by_size}
-    (RESULTS / "F3.json").write_text(json.dumps(out, indent=1) + "\n")
+    path = RESULTS / "F3.json"
+    data = json.loads(path.read_text()) if path.is_file() else {"entries": []}
+    label = args.label or args.policies[0]
+    runs = []
+    for policy in args.policies:  # the seeds of one recipe
+        by_size = {}
+        for n in (int(s) for s in args.sizes.split(",")):
+            summary = evaluate(policy, f"scenario.n_ships={n}", f"episodes={args.episodes}")
+            by_size[str(n)] = summary
+            print(
+                f"{policy} N = {n}: success {summary['success_rate']:.3f}, collisions "
+                f"{summary['collision_rate']:.3f}"
+            )
+        runs.append({"policy": policy, "by_size": by_size})
+    entry = {"label": label, "trained": args.trained, "runs": runs}
+    data["entries"] = [e for e in data["entries"] if e["label"] != label] + [entry]
+    path.write_text(json.dumps(data, indent=1) + "\n")
 
 
 def imazu(args) -> None:
@@ -107,6 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--modes", default="file,hold")
     parser.add_argument("--file", default="imazu", help="the scenario file (imazu; '' none)")
     parser.add_argument("--trained", default="", help="how the policy was trained (F3 row)")
+    parser.add_argument("--label", default="", help="the F3 entry's name (default: the policy)")
     args = parser.parse_args(argv)
     (RESULTS / "figures").mkdir(parents=True, exist_ok=True)
     {"sizes": sizes, "imazu": imazu, "safety": safety}[args.what](args)

@@ -7,7 +7,7 @@ N; from the results files under experiments/results/.
   episodes=2000``).
 - F2: ``F2.json``: per policy and mode the JSON of ``python -m marine_rl.evaluate <policy>
   scenario.file=imazu [scenario.file_targets=hold]``.
-- F3: ``F3.json``: per fleet size the evaluation JSON of the fleet policy.
+- F3: ``F3.json``: per entry (a recipe) and seed, the evaluation JSON per fleet size.
 - F4: ``F4.json``: per policy and setting (a fleet size, or a scenario file and mode) the
   evaluation JSON without (``none``) and with (``rudder``) the safety filter.
 - F5: ``F5.json`` (experiments/seeds.py, runs named ``maddpg_fleet_n<N>``): the frames to the
@@ -106,15 +106,32 @@ def row_f2(data: dict) -> str:
     return "<br>".join(parts)
 
 
+def _f3_size(values: list[dict]) -> str:
+    """One fleet size over a recipe's seeds: mean success (the seeds' range) and collisions."""
+    success = [v["success_rate"] for v in values]
+    collisions = [v["collision_rate"] for v in values]
+    if len(values) == 1:
+        return f"{pct(success[0])} ({pct(collisions[0])} collisions)"
+    return (
+        f"{pct(float(np.mean(success)))} (seeds {pct(min(success))}–{pct(max(success))}; "
+        f"collisions {pct(float(np.mean(collisions)))}, worst seed {pct(max(collisions))})"
+    )
+
+
 def row_f3(data: dict) -> str:
-    """The fleet policy's success and collisions per fleet size."""
-    sizes = sorted(data["by_size"], key=int)
-    cells = [
-        f"N = {n}: {pct(data['by_size'][n]['success_rate'])} "
-        f"({pct(data['by_size'][n]['collision_rate'])} collisions)"
-        for n in sizes
-    ]
-    return f"**{data['policy']}** ({data['trained']}): " + "; ".join(cells)
+    """Per entry (a recipe, one policy per seed): success and collisions per fleet size."""
+    parts = []
+    for entry in data["entries"]:
+        runs = entry["runs"]
+        sizes = sorted(runs[0]["by_size"], key=int)
+        cells = [f"N = {n}: {_f3_size([r['by_size'][n] for r in runs])}" for n in sizes]
+        seeds = f"; {len(runs)} seeds" if len(runs) > 1 else ""
+        episodes = runs[0]["by_size"][sizes[0]]["episodes"]
+        parts.append(
+            f"**{entry['label']}** ({entry['trained']}{seeds}, {episodes} episodes each): "
+            + "; ".join(cells)
+        )
+    return "<br>".join(parts)
 
 
 def _arrow(before: float, after: float) -> str:

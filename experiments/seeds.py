@@ -7,10 +7,12 @@ Each (algo, seed) is one ``python -m marine_rl.train`` run on the defaults (plus
 overrides) in ``runs/<experiment>/<algo>[_<channel>]_s<seed>``; a run that already has its
 ``eval.json`` is not trained again, and an interrupted one resumes from its checkpoint. ``--jobs``
 runs that many at once, each with its share of the cores as torch threads
-(``experiment.threads``, unless ``--set`` gives it). The collected file
-``experiments/results/<experiment>.json`` holds per run the final 1000-episode evaluation, the
-200-episode evaluation curve from TensorBoard and, with ``experiment.keep_best=true``, the
-best-evaluated policy's score on the final episodes; ``experiments/make_results.py`` summarises it.
+(``experiment.threads``, unless ``--set`` gives it). ``{seed}`` in a ``--set`` value stands for
+the run's seed (a chain of runs: ``experiment.init_from=runs/F5/maddpg_fleet_n2_s{seed}``).
+The collected file ``experiments/results/<experiment>.json`` holds per run the final
+1000-episode evaluation, the 200-episode evaluation curve from TensorBoard and, with
+``experiment.keep_best=true``, the best-evaluated policy's score on the final episodes;
+``experiments/make_results.py`` summarises it.
 """
 
 from __future__ import annotations
@@ -82,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         for seed in _seeds(args.seeds):
             overrides = [f"+scenario={args.scenario}", f"+algo={algo}", f"seed={seed}"]
             overrides += [f"+channel={args.channel}"] if args.channel else []
-            overrides += args.set
+            overrides += [o.replace("{seed}", str(seed)) for o in args.set]
             if not any(o.startswith("experiment.threads=") for o in args.set):
                 overrides.append(f"experiment.threads={default_threads(args.jobs)}")
             run_dir = args.runs / args.experiment / f"{name}_s{seed}"
