@@ -8,9 +8,10 @@
                                      [--episodes 2000] [--file imazu] [--modes file,hold]
 
 ``sizes``: ``python -m marine_rl.evaluate <policy> scenario.n_ships=N`` for every N and every
-policy given (the seeds of one recipe), as the entry ``--label`` of ``experiments/results/F3.json``
-(other entries kept). ``imazu``: ``python -m marine_rl.evaluate <policy>
-scenario.file=<file> scenario.file_targets=<mode>`` per policy and mode, into
+policy given (the seeds of one recipe), into the entry ``--label`` of
+``experiments/results/F3.json`` (its other policies and the other entries kept).
+``imazu``: ``python -m marine_rl.evaluate <policy> scenario.file=<file>
+scenario.file_targets=<mode>`` per policy and mode, into
 ``experiments/results/F2.json`` (other entries kept), and the first policy's per-case figure of
 the first mode as ``figures/F2_<file>.png``. ``safety``: each policy at each size (those it can
 play) and, with ``--file``, on the file in each mode, without and with the runtime safety filter
@@ -59,7 +60,10 @@ def sizes(args) -> None:
                 f"{summary['collision_rate']:.3f}"
             )
         runs.append({"policy": policy, "by_size": by_size})
-    entry = {"label": label, "trained": args.trained, "runs": runs}
+    old = next((e for e in data["entries"] if e["label"] == label), {"runs": []})
+    fresh = {r["policy"] for r in runs}
+    kept = [r for r in old["runs"] if r["policy"] not in fresh]
+    entry = {"label": label, "trained": args.trained, "runs": kept + runs}
     data["entries"] = [e for e in data["entries"] if e["label"] != label] + [entry]
     path.write_text(json.dumps(data, indent=1) + "\n")
 

@@ -20,6 +20,7 @@ scenario:
   overtaken_speed_ratio_min: 0.55
   overtaken_speed_ratio_max: 0.7
   goal_distance: 30.0
+  overtaking_goal_gap: 21.0
   radius_jitter: 4.0
   bow_crossing_prob: 0.25
   heading_jitter_deg: 1.0
@@ -27,6 +28,8 @@ scenario:
   crossing_course_min_deg: 45.0
   crossing_course_max_deg: 135.0
   overtaking_course_jitter_deg: 10.0
+  ring_bearings: even
+  ring_min_gap_deg: 15.0
   message_dim: 3
   cooperative: true
   r_colregs: 0.2
@@ -35,7 +38,8 @@ scenario:
   collision_distance: null
   end_on_collision: true
   safe_distance: 2.0
-  r_safe: 0.0
+  r_safe: 1.0
+  r_safe_distance: 3.0
   frame: ego
   sensing: ais
   sensing_k: 3
@@ -52,6 +56,9 @@ scenario:
   - 4
   - 5
   - 6
+  geometry_scale_max: 1.0
+  hold_prob: 0.0
+  ring_slow_prob: 0.0
 algo:
   name: maddpg
   actor_hidden:
@@ -66,8 +73,9 @@ algo:
   gamma: 0.95
   tau: 0.01
   buffer_size: 1000000
-  updates_per_batch: 24
+  updates_per_batch: 64
   warmup_frames: 0
+  n_steps: 5
   share_params: true
   fleet: true
   ou_sigma: 0.3
@@ -89,27 +97,28 @@ algo:
   gumbel_hard_groups: null
   gumbel_target: sample
   signalling: 0.0
-  autocast: bf16
+  autocast: none
 channel:
   name: awgn
   p_e: null
   snr_db: 10.0
   sigma2: null
 experiment:
-  frames: 1200000
+  frames: 300000
   num_envs: 64
-  eval_interval: 50000
+  eval_interval: 51200
   eval_episodes: 200
   final_eval_episodes: 1000
   eval_seed: 10000
   checkpoint_interval: 50000
   threads: 1
   progress: false
-  keep_best: true
-  output_dir: runs/s9/mix6
+  keep_best: false
+  stop_at_success: null
+  output_dir: /work/main/runs/F3_train/maddpg_fleet_mix6_s0
   loggers:
   - tensorboard
   log_animation: false
   save_buffer: true
   keep_checkpoints: 1
-  init_from: runs/s9/fleet2
+  init_from: runs/F5/maddpg_fleet_n2_s0
