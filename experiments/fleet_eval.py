@@ -122,6 +122,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trained", default="", help="how the policy was trained (F3 row)")
     parser.add_argument("--label", default="", help="the F3 entry's name (default: the policy)")
     args = parser.parse_args(argv)
+    if not all(n.isdigit() and int(n) >= 2 for n in args.sizes.split(",") if n):
+        parser.error(f"--sizes={args.sizes!r}: allowed comma-separated integers >= 2")
     (RESULTS / "figures").mkdir(parents=True, exist_ok=True)
     {"sizes": sizes, "imazu": imazu, "safety": safety}[args.what](args)
     return 0
