@@ -182,8 +182,9 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # stay silent)
     file_targets: str = param("file", choices=("file", "learned", "hold"))
     # a mix of fleet sizes: each episode has N ships, N drawn uniformly from this list (each in
-    # [2, n_ships]); the env's other ships are absent (far away, silent, masked: the
-    # ("ships", "present") observation); None: always n_ships
+    # [2, n_ships]; a size listed twice is drawn twice as often); the env's other ships are
+    # absent (far away, silent, masked: the ("ships", "present") observation); None: always
+    # n_ships
     fleet_sizes: list[int] | None = None
     # the env's sampler episodes: geometry (start radii, goal distances, every gap) scaled
     # about P by a factor drawn uniformly in [1, geometry_scale_max]; headings and speeds
@@ -207,7 +208,8 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
             check_range(
                 f"{prefix}ring_min_gap_deg", self.ring_min_gap_deg, 0.0, limit, high_inclusive=False
             )
-        if self.ring_slow_prob > 0.0 and self.n_ships <= 2:  # rings need more than two ships
+        sampler = self.file is None or self.file_fraction < 1.0
+        if self.ring_slow_prob > 0.0 and self.n_ships <= 2 and sampler:  # rings need 3+ ships
             raise ConfigError(
                 f"{prefix}ring_slow_prob={self.ring_slow_prob} acts on rings of more than two "
                 f"ships: allowed with {prefix}n_ships >= 3 (now {self.n_ships})"

@@ -11,6 +11,7 @@ from marine_rl.algos.pid import PIDPolicy
 from marine_rl.dynamics.mmg import DELTA, PSI, N, R, U, V
 from marine_rl.envs.collision import ShipCollisionEnv
 from marine_rl.errors import ConfigError
+from marine_rl.experiment.evaluate_run import _with_scenario
 from marine_rl.maritime.colregs import Encounter, wrap_to_pi
 
 OBS_DIM = 11  # the ship observation's width (env.ship_obs_dim)
@@ -159,6 +160,12 @@ def test_ring_slow_prob_makes_ring_targets_slow_and_nearer_p_on_the_same_bearing
     torch.testing.assert_close(slow.goal, (base.goal - beyond) * rho.unsqueeze(-1) + beyond)
     with pytest.raises(ConfigError, match=r"ring_slow_prob=0\.4 acts on rings .*n_ships >= 3"):
         ShipCollisionEnv(4, n_ships=2, ring_slow_prob=p)
+    # a file's two-ship cases leave the sampler unused: a ring-trained policy still plays them
+    ShipCollisionEnv(4, n_ships=2, ring_slow_prob=p, file="imazu")
+    # and evaluating it at two ships drops the ring option with the mix
+    trained = {"name": "collision", "n_ships": 6, "fleet_sizes": [2, 6], "ring_slow_prob": p}
+    two = _with_scenario({"scenario": trained}, {"n_ships": 2})["scenario"]
+    assert (two["n_ships"], two["fleet_sizes"], two["ring_slow_prob"]) == (2, None, 0.0)
 
 
 # ---- partial resets ------------------------------------------------------------------------------

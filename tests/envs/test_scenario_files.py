@@ -389,6 +389,14 @@ def test_fleet_sizes_mix_and_absent_ships_do_not_exist():
     assert bool((far.abs() > 5e4).any(-1).all())  # absent ships stay far away
 
 
+def test_a_fleet_size_listed_twice_is_drawn_twice_as_often():
+    env = ShipCollisionEnv(3000, n_ships=4, fleet_sizes=[2, 2, 4], seed=0)
+    counts = env.reset()["ships", "present"].sum(-1)
+    share = float((counts == 2).float().mean())  # 2/3, within 4 sigma of a binomial share
+    assert abs(share - 2 / 3) < 4 * math.sqrt(2 / 9 / 3000)
+    assert set(counts.tolist()) == {2, 4}
+
+
 def test_fleet_sizes_must_fit_the_fleet():
     with pytest.raises(ConfigError, match=r"scenario\.fleet_sizes=7"):
         ShipCollisionEnv(2, n_ships=6, fleet_sizes=[2, 7])
