@@ -407,7 +407,10 @@ class AWGNChannel(Channel):
 
     Each message vector ``m`` of ``k`` elements becomes ``√k·m/‖m‖`` (average power 1; a zero
     message stays zero), then ``N(0, σ²)`` noise is added to each element. Give exactly one of
-    ``snr_db`` (σ² = 10^(−snr_db/10)) or ``sigma2``.
+    ``snr_db`` (σ² = 10^(−snr_db/10)) or ``sigma2``. ``message_dim``: the elements of one
+    sender's message, where the received vector holds several senders' messages one after the
+    other (a ship hearing n − 1 ships): each is normalised alone, so a message's power depends
+    neither on the number of senders nor on silent ones; ``None``: the last dim is one message.
     """
 
     name = "awgn"
@@ -418,25 +421,33 @@ class AWGNChannel(Channel):
         sigma2: float | None = None,
         in_keys: Sequence[NestedKey] | None = None,
         *,
+        message_dim: int | None = None,
         seed: int | None = None,
     ) -> None:
         validate(ChannelConfig("awgn", snr_db=snr_db, sigma2=sigma2), "channel.")
         self.snr_db, self.sigma2 = resolve_sigma2(snr_db, sigma2)
         self.sigma = math.sqrt(self.sigma2)
+        self.message_dim = message_dim
         super().__init__(in_keys, seed=seed)
 
     @staticmethod
-    def normalise(message: torch.Tensor) -> torch.Tensor:
-        """``√k·m/‖m‖`` along the last dim (average power 1); zero vectors stay zero."""
+    def normalise(message: torch.Tensor, message_dim: int | None = None) -> torch.Tensor:
+        """``√k·m/‖m‖`` per message of ``message_dim`` elements (``None``: the last dim) along
+        the last dim (average power 1); zero messages stay zero."""
         if not message.is_floating_point():
             message = message.to(torch.get_default_dtype())
-        norm = torch.linalg.vector_norm(message, dim=-1, keepdim=True)
-        scaled = message / norm.clamp_min(torch.finfo(message.dtype).tiny)
-        scaled = scaled * math.sqrt(message.shape[-1])
-        return torch.where(norm > 0, scaled, torch.zeros_like(scaled))
+        k = message.shape[-1] if message_dim is None else message_dim
+        if message.shape[-1] % k:
+            raise ConfigError(
+                f"message_dim={k} does not divide the {message.shape[-1]} received values"
+            )
+        messages = message.unflatten(-1, (-1, k))
+        norm = torch.linalg.vector_norm(messages, dim=-1, keepdim=True)
+        scaled = messages / norm.clamp_min(torch.finfo(message.dtype).tiny) * math.sqrt(k)
+        return torch.where(norm > 0, scaled, torch.zeros_like(scaled)).flatten(-2)
 
     def _corrupt(self, message: torch.Tensor) -> torch.Tensor:
-        signal = self.normalise(message)
+        signal = self.normalise(message, self.message_dim)
         noise = torch.randn(
             signal.shape,
             generator=self._generator(signal.device),
@@ -465,9 +476,11 @@ def make_channel(
     cfg: ChannelConfig | Mapping[str, Any],
     *,
     in_keys: Sequence[NestedKey] | None = None,
+    message_dim: int | None = None,
     seed: int | None = None,
 ) -> Channel:
-    """Build the channel transform described by ``cfg`` (validated first)."""
+    """Build the channel transform described by ``cfg`` (validated first); ``message_dim``:
+    the elements of one sender's message (:class:`AWGNChannel`)."""
     if not isinstance(cfg, ChannelConfig):
         if not isinstance(cfg, Mapping):
             raise ConfigError(f"channel={cfg!r} is not a channel config mapping")
@@ -476,5 +489,5 @@ def make_channel(
     if cfg.name == "bsc":
         return BinarySymmetricChannel(cfg.p_e, in_keys, seed=seed)
     if cfg.name == "awgn":
-        return AWGNChannel(cfg.snr_db, cfg.sigma2, in_keys, seed=seed)
+        return AWGNChannel(cfg.snr_db, cfg.sigma2, in_keys, message_dim=message_dim, seed=seed)
     return CHANNELS[cfg.name](in_keys, seed=seed)

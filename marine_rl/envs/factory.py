@@ -14,7 +14,7 @@ from typing import Any
 import torch
 from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
 
-from marine_rl.comm.channels import make_channel
+from marine_rl.comm.channels import CHANNELS, make_channel
 from marine_rl.config.channel import ChannelConfig
 from marine_rl.config.registry import get_scenario
 from marine_rl.config.scenario import ScenarioConfig
@@ -60,17 +60,16 @@ def make_env(
     if compile_kernels is not None and hasattr(cfg, "compile_kernels"):
         cfg = replace(cfg, compile_kernels=compile_kernels)
     entry = get_scenario(cfg.name)
-    transforms = []
-    binary = False
-    if entry.channel is not None:
-        channel = make_channel(channel_config(channel_cfg or entry.channel))
-        transforms.append(channel)
-        binary = channel.binary
-    elif channel_cfg is not None:
+    if entry.channel is None and channel_cfg is not None:
         raise ConfigError(f"channel: scenario '{cfg.name}' has no channel")
+    channel_cfg = None if entry.channel is None else channel_config(channel_cfg or entry.channel)
+    binary = channel_cfg is not None and CHANNELS[channel_cfg.name].binary
     base = entry.env_class().from_config(
         cfg, num_envs=num_envs, binary_messages=binary, device=device, dtype=dtype
     )
+    transforms = []
+    if channel_cfg is not None:  # each received message normalised alone (AWGN)
+        transforms.append(make_channel(channel_cfg, message_dim=base.message_dim))
     reward_keys = base.reward_keys
     env = TransformedEnv(
         base,

@@ -28,6 +28,7 @@ from marine_rl.comm import (
 from marine_rl.config.schema import validate
 from marine_rl.errors import ConfigError
 from marine_rl.resources import load_conf
+from marine_rl.envs.factory import make_env
 
 CONF = pathlib.Path(__file__).resolve().parents[2] / "conf" / "channel"
 KEY = ("ships", "message_in")
@@ -325,6 +326,35 @@ def test_awgn_normalises_to_average_power_one_and_zero_stays_zero():
     # noiseless AWGN is normalisation only
     out = AWGNChannel(sigma2=0.0, in_keys=["m"], seed=0)(TensorDict({"m": m}, [1000]))
     assert torch.equal(out["m"], normalised)
+
+
+def test_awgn_normalises_each_senders_message_alone():
+    """A ship hearing several ships: each sender's message has power 1 whatever the others
+    send, a silent sender (zeros) stays silent and takes no power from the rest; one sender's
+    message normalises exactly as without message_dim."""
+    gen = torch.Generator().manual_seed(7)
+    heard = torch.randn(500, 4, 3, generator=gen) * torch.tensor([0.1, 1.0, 10.0, 1.0])[:, None]
+    heard[:, 3] = 0.0  # a silent (absent) sender
+    out = AWGNChannel.normalise(heard.flatten(-2), message_dim=3).unflatten(-1, (4, 3))
+    power = out.pow(2).mean(-1)
+    assert torch.allclose(power[:, :3], torch.ones(500, 3), atol=1e-5)
+    assert torch.equal(out[:, 3], torch.zeros(500, 3))
+    # the first sender's message is the same as if it were heard alone
+    assert torch.allclose(out[:, 0], AWGNChannel.normalise(heard[:, 0]), atol=1e-6)
+    one = heard[:, 1]
+    assert torch.equal(AWGNChannel.normalise(one, message_dim=3), AWGNChannel.normalise(one))
+    with pytest.raises(ConfigError, match="message_dim=5 does not divide the 12"):
+        AWGNChannel.normalise(heard.flatten(-2), message_dim=5)
+
+
+def test_env_channels_normalise_per_sender():
+    """make_env tells the AWGN channel the scenario's message size: in a four-ship collision
+    env each of the three messages a ship hears arrives at power 1 (noiseless channel)."""
+    env = make_env({"name": "collision", "n_ships": 4}, {"name": "awgn", "sigma2": 0.0}, num_envs=8, seed=0)
+    td = env.rollout(3)
+    heard = td["next", "ships", "message_in"].unflatten(-1, (3, 3))
+    power = heard.pow(2).mean(-1)
+    assert torch.allclose(power, torch.ones_like(power), atol=1e-5)
 
 
 def test_snr_to_sigma2_conversion():
