@@ -26,9 +26,9 @@ from marine_rl.comm import (
     make_channel,
 )
 from marine_rl.config.schema import validate
+from marine_rl.envs.factory import make_env
 from marine_rl.errors import ConfigError
 from marine_rl.resources import load_conf
-from marine_rl.envs.factory import make_env
 
 CONF = pathlib.Path(__file__).resolve().parents[2] / "conf" / "channel"
 KEY = ("ships", "message_in")
@@ -350,7 +350,9 @@ def test_awgn_normalises_each_senders_message_alone():
 def test_env_channels_normalise_per_sender():
     """make_env tells the AWGN channel the scenario's message size: in a four-ship collision
     env each of the three messages a ship hears arrives at power 1 (noiseless channel)."""
-    env = make_env({"name": "collision", "n_ships": 4}, {"name": "awgn", "sigma2": 0.0}, num_envs=8, seed=0)
+    env = make_env(
+        {"name": "collision", "n_ships": 4}, {"name": "awgn", "sigma2": 0.0}, num_envs=8, seed=0
+    )
     td = env.rollout(3)
     heard = td["next", "ships", "message_in"].unflatten(-1, (3, 3))
     power = heard.pow(2).mean(-1)

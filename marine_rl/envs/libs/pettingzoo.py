@@ -100,6 +100,8 @@ class ShipParallelEnv(ParallelEnv):
         self.render_mode = render_mode
         base: EnvBase = env_class(num_envs=1, **kwargs)
         self.base_env = base
+        if getattr(channel, "message_dim", 0) is None:  # AWGN: each sender's message alone
+            channel.message_dim = base.message_dim
         self.env: EnvBase = base if channel is None else TransformedEnv(base, channel)
         self.metadata = {**type(self).metadata, "name": f"marine_rl_ships_{scenario}_v0"}
 

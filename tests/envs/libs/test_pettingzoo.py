@@ -136,6 +136,9 @@ def test_channels_apply_to_the_received_message():
     for _ in range(3):
         obs, *_ = noisy.step({a: noisy.action_space(a).sample() for a in noisy.agents})
         assert all(obs[a] in noisy.observation_space(a) for a in obs)
+    # a ship hearing three ships: each message is normalised alone (noiseless here)
+    fleet = ShipParallelEnv("collision", n_ships=4, channel=AWGNChannel(sigma2=0.0))
+    assert fleet.env.transform.message_dim == 3
 
 
 def test_episode_end_and_bad_input():
