@@ -98,6 +98,7 @@ class MADDPG:
 
     def __init__(self, cfg: MADDPGConfig, env, total_frames: int, device: str = "cpu"):
         self.cfg = cfg  # resolved: no None left where the scenario has a default
+        self.total_frames = max(total_frames, 1)
         self.groups = group_dims(env)
         binary = getattr(env.base_env, "binary_messages", False)
         self.heads = cfg.heads(list(self.groups))
@@ -302,6 +303,7 @@ class MADDPG:
             noise.step(batch.numel())
         if self.frames < self.cfg.warmup_frames or len(self.buffer) < self.cfg.batch_size:
             return {}
+        self._anneal_lr()
         sums: dict[str, float] = {}
         for _ in range(self.cfg.updates_per_batch):
             out = self.loss(self.sample())
@@ -318,6 +320,20 @@ class MADDPG:
             for key, v in out.items():
                 sums[key] = sums.get(key, 0.0) + float(v.detach())
         return {k: v / self.cfg.updates_per_batch for k, v in sums.items()}
+
+    def _anneal_lr(self) -> None:
+        """Both learning rates at ``1 + (lr_end − 1) · frames / total_frames`` of their
+        configured values (``algo.lr_end``; a function of the frame count, so a resumed run
+        continues the same schedule)."""
+        if self.cfg.lr_end == 1.0:
+            return
+        scale = 1.0 + (self.cfg.lr_end - 1.0) * min(self.frames / self.total_frames, 1.0)
+        for optim, lr in (
+            (self.optim_actor, self.cfg.lr_actor),
+            (self.optim_critic, self.cfg.lr_critic),
+        ):
+            for group in optim.param_groups:
+                group["lr"] = lr * scale
 
     def _clip(self, params: list[torch.Tensor]) -> None:
         """Gradient clipping at ``grad_clip``: one norm over ``params`` or one per tensor."""

@@ -132,6 +132,26 @@ def test_annealing_in_closed_form_equals_torchrls_loop():
     assert float(closed.eps) == 0.0  # annealed to the end
 
 
+def test_lr_end_anneals_both_rates_with_the_frames_and_resumes_on_the_same_schedule():
+    algo, td = _algo("collision", None, lr_end=0.0, batch_size=16)  # total_frames=1000
+    rates = (algo.cfg.lr_actor, algo.cfg.lr_critic)
+    algo.update(td)  # 48 frames: the rates at 1 - 48/1000 of their values
+    for optim, lr in zip((algo.optim_actor, algo.optim_critic), rates, strict=True):
+        assert optim.param_groups[0]["lr"] == pytest.approx(lr * (1 - 48 / 1000))
+    resumed, _ = _algo("collision", None, lr_end=0.0, batch_size=16)
+    resumed.load_state_dict(algo.state_dict())
+    for a in (algo, resumed):
+        a.frames = 1000 - td.numel()  # the last batch reaches the run's end: rate 0
+        a.update(td)
+        assert a.optim_actor.param_groups[0]["lr"] == a.optim_critic.param_groups[0]["lr"] == 0
+    before = [p.detach().clone() for p in algo.actor_params]
+    algo.update(td)  # past the end the rates stay 0: the weights stay where they are
+    assert all(torch.equal(p, q) for p, q in zip(algo.actor_params, before, strict=True))
+    constant, _ = _algo("collision", None, batch_size=16)
+    constant.update(td)
+    assert constant.optim_actor.param_groups[0]["lr"] == constant.cfg.lr_actor
+
+
 def test_fused_pieces_equal_torchrls():
     a, _ = _algo("navigation", "perfect")
     b, _ = _algo("navigation", "perfect")
