@@ -69,6 +69,7 @@ algo:
   - 128
   lr_actor: 0.0005
   lr_critic: 0.001
+  lr_end: 0.1
   batch_size: 512
   gamma: 0.95
   tau: 0.01
@@ -115,7 +116,7 @@ experiment:
   progress: false
   keep_best: false
   stop_at_success: null
-  output_dir: /work/main/runs/F3_train/maddpg_fleet_mix6_s0
+  output_dir: /work/main/runs/F3_train/maddpg_fleet_mix6_lr_s0
   loggers:
   - tensorboard
   log_animation: false
