@@ -36,7 +36,7 @@ class MADDPGConfig(AlgoConfig):
     lr_actor: float | None = param(None, 0.0, 1.0, low_open=True)
     lr_critic: float | None = param(None, 0.0, 1.0, low_open=True)
     # both learning rates scaled linearly with the run's frames, from 1 at its first frame to
-    # this factor at its last (1: constant; lower lets the final policy settle)
+    # this factor at its last (1: constant)
     lr_end: float = param(1.0, 0.0, 1.0)
     batch_size: int | None = param(None, 1)
     gamma: float = param(0.95, 0.0, 1.0)
