@@ -12,7 +12,13 @@ from marine_rl.envs.navigation import ShipNavigationEnv
 
 @pytest.fixture
 def compiling(monkeypatch):
+    """Compiling on, from an empty Dynamo cache: each test's kernels compile for its own static
+    shapes (a second shape of a cached kernel would recompile it with dynamic shapes, which
+    takes about three times as long)."""
     monkeypatch.setenv("MARINE_RL_COMPILE", "1")
+    torch._dynamo.reset()
+    yield
+    torch._dynamo.reset()
 
 
 def _rollout(cls, compile_kernels: bool, fused: bool = True, **kwargs):
@@ -34,10 +40,9 @@ def _rollout(cls, compile_kernels: bool, fused: bool = True, **kwargs):
 @pytest.mark.parametrize(
     "cls, kwargs",
     [
-        (ShipCollisionEnv, {}),
-        (ShipCollisionEnv, {"n_ships": 3}),
+        (ShipCollisionEnv, {"n_ships": 3}),  # the fused step, the ring sampler's restart
         (ShipNavigationEnv, {}),
-        (ShipCollisionEnv, {"fused": False}),  # the split step of large batches
+        (ShipCollisionEnv, {"fused": False}),  # the split step of large batches, two ships
     ],
 )
 def test_compiled_and_eager_steps_agree(compiling, cls, kwargs):
