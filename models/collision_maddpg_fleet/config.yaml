@@ -1,4 +1,4 @@
-seed: 0
+seed: 3
 device: cpu
 scenario:
   name: collision
@@ -105,7 +105,7 @@ channel:
   snr_db: 10.0
   sigma2: null
 experiment:
-  frames: 300000
+  frames: 600000
   num_envs: 64
   eval_interval: 51200
   eval_episodes: 200
@@ -116,10 +116,10 @@ experiment:
   progress: false
   keep_best: false
   stop_at_success: null
-  output_dir: /work/main/runs/F3_train/maddpg_fleet_mix6_lr_s0
+  output_dir: /work/main/runs/F3_train/maddpg_fleet_mix6_lr600_s3
   loggers:
   - tensorboard
   log_animation: false
   save_buffer: true
   keep_checkpoints: 1
-  init_from: runs/F5/maddpg_fleet_n2_s0
+  init_from: runs/F5/maddpg_fleet_n2_s3
