@@ -13,8 +13,8 @@ from marine_rl.envs.navigation import ShipNavigationEnv
 @pytest.fixture
 def compiling(monkeypatch):
     """Compiling on, from an empty Dynamo cache: each test's kernels compile for its own static
-    shapes (a second shape of a cached kernel would recompile it with dynamic shapes, which
-    takes about three times as long)."""
+    shapes (a second shape of a cached kernel would recompile it with dynamic shapes: the
+    three-ship case took 186 s that way in CI, 134 s from an empty cache on a busier machine)."""
     monkeypatch.setenv("MARINE_RL_COMPILE", "1")
     torch._dynamo.reset()
     yield
