@@ -107,14 +107,17 @@ def row_f2(data: dict) -> str:
 
 
 def _f3_size(values: list[dict]) -> str:
-    """One fleet size over a recipe's seeds: mean success (the seeds' range) and collisions."""
+    """One fleet size over a recipe's seeds: mean success (the seeds' range), collisions and
+    the share of episodes whose closest approach fell below 2 L."""
     success = [v["success_rate"] for v in values]
     collisions = [v["collision_rate"] for v in values]
+    close = pct(float(np.mean([_below(v) for v in values])))
     if len(values) == 1:
-        return f"{pct(success[0])} ({pct(collisions[0])} collisions)"
+        return f"{pct(success[0])} ({pct(collisions[0])} collisions, {close} below 2 L)"
     return (
         f"{pct(float(np.mean(success)))} (seeds {pct(min(success))}–{pct(max(success))}; "
-        f"collisions {pct(float(np.mean(collisions)))}, worst seed {pct(max(collisions))})"
+        f"collisions {pct(float(np.mean(collisions)))}, worst seed {pct(max(collisions))}; "
+        f"{close} below 2 L)"
     )
 
 
