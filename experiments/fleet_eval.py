@@ -2,6 +2,7 @@
 
     python experiments/fleet_eval.py sizes <policy> [<policy> ...] --sizes 2,3,4,6,8,10
                                      [--episodes 1000] [--label NAME] [--trained TEXT]
+                                     [--set scenario.<field>=<value> ...]
     python experiments/fleet_eval.py imazu <policy> [<policy> ...] [--modes file,hold]
                                      [--file imazu]
     python experiments/fleet_eval.py safety <policy> [<policy> ...] --sizes 2,4,8
@@ -9,7 +10,9 @@
 
 ``sizes``: ``python -m marine_rl.evaluate <policy> scenario.n_ships=N`` for every N and every
 policy given (the seeds of one recipe), into the entry ``--label`` of
-``experiments/results/F3.json`` (its other policies and the other entries kept).
+``experiments/results/F3.json`` (its other policies and the other entries kept); ``--set``
+adds overrides to every evaluation (e.g. a policy trained on a widened sampler scored on the
+default one), recorded in the entry as ``overrides``.
 ``imazu``: ``python -m marine_rl.evaluate <policy> scenario.file=<file>
 scenario.file_targets=<mode>`` per policy and mode, into
 ``experiments/results/F2.json`` (other entries kept), and the first policy's per-case figure of
@@ -53,7 +56,8 @@ def sizes(args) -> None:
     for policy in args.policies:  # the seeds of one recipe
         by_size = {}
         for n in (int(s) for s in args.sizes.split(",")):
-            summary = evaluate(policy, f"scenario.n_ships={n}", f"episodes={args.episodes}")
+            options = (f"scenario.n_ships={n}", f"episodes={args.episodes}", *args.set)
+            summary = evaluate(policy, *options)
             by_size[str(n)] = summary
             print(
                 f"{policy} N = {n}: success {summary['success_rate']:.3f}, collisions "
@@ -64,6 +68,8 @@ def sizes(args) -> None:
     fresh = {r["policy"] for r in runs}
     kept = [r for r in old["runs"] if r["policy"] not in fresh]
     entry = {"label": label, "trained": args.trained, "runs": kept + runs}
+    if args.set:
+        entry["overrides"] = args.set
     data["entries"] = [e for e in data["entries"] if e["label"] != label] + [entry]
     path.write_text(json.dumps(data, indent=1) + "\n")
 
@@ -121,6 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--file", default="imazu", help="the scenario file (imazu; '' none)")
     parser.add_argument("--trained", default="", help="how the policy was trained (F3 row)")
     parser.add_argument("--label", default="", help="the F3 entry's name (default: the policy)")
+    parser.add_argument(
+        "--set", nargs="*", default=[], help="sizes: overrides for every evaluation"
+    )
     args = parser.parse_args(argv)
     if not all(n.isdigit() and int(n) >= 2 for n in args.sizes.split(",") if n):
         parser.error(f"--sizes={args.sizes!r}: allowed comma-separated integers >= 2")
