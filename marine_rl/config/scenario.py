@@ -193,6 +193,10 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # the sampler's episodes: every ship but the first holds course and speed and stays silent
     # (a target that neither manoeuvres nor talks) with this probability; 0: all learned
     hold_prob: float = param(0.0, 0.0, 1.0)
+    # what hold_prob draws: ship (each ship but the first on its own) or episode (all of them
+    # together: the whole fleet learned, or the first ship alone among silent holding targets,
+    # as Imazu's own-ship mode)
+    hold_scope: str = param("ship", choices=("ship", "episode"))
     # the sampler's ring episodes (N > 2): every ship but the first is slow (speed and
     # revolutions x U[overtaken_speed_ratio_min, _max], starting that much nearer P so it still
     # arrives with the others, as Imazu's slow targets) with this probability; 0: all at speed

@@ -164,6 +164,7 @@ class ShipCollisionEnv(ShipEnvBase):
             fleet_sizes=None if cfg.fleet_sizes is None else tuple(cfg.fleet_sizes),
             geometry_scale_max=cfg.geometry_scale_max,
             hold_prob=cfg.hold_prob,
+            hold_episode=cfg.hold_scope == "episode",
             ring_slow_prob=cfg.ring_slow_prob,
             pid_kp=pid.kp,
             pid_kd=pid.kd,

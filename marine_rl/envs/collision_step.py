@@ -80,6 +80,7 @@ class Constants(NamedTuple):
     fleet_sizes: tuple[int, ...] | None  # the mix of fleet sizes
     geometry_scale_max: float  # sampler episodes scaled about P by U[1, this]
     hold_prob: float  # P(a sampler ship but the first holds course, silent)
+    hold_episode: bool  # hold_prob draws all ships but the first together, not each alone
     ring_slow_prob: float  # P(a ring ship but the first is slow, arriving at P with the rest)
     pid_kp: float  # the scripted "pid" ships' rudder law (the PID baseline's defaults)
     pid_kd: float  # s
@@ -351,9 +352,9 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
     """New episodes from ``uniforms [fleet_uniforms(n) (+ n) (+ 1) (+ n) (+ 2 + n), B]`` in
     the envs of ``mask [B]``: the sampler's, then with ``k.ring_slow_prob`` > 0 one per ship
     for its speed, with ``k.geometry_scale_max`` > 1 one for the scale, with ``k.hold_prob``
-    > 0 one per ship for its role; ``file``: None, or (case tensors,
-    fraction, heading jitter [rad]) of a scenario file, whose draws are the last 2 + n
-    uniforms; ``draws``: the noisy sensor's.
+    > 0 one per ship for its role (the first for all with ``k.hold_episode``); ``file``:
+    None, or (case tensors, fraction, heading jitter [rad]) of a scenario file, whose draws are
+    the last 2 + n uniforms; ``draws``: the noisy sensor's.
 
     Every env's episode is drawn (cheap in one fused kernel) and merged where ``mask``.
     """
@@ -375,7 +376,9 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
         sample = scale_about_meeting_point(sample, uniforms[n_sampler], k.geometry_scale_max)
         n_sampler += 1
     if k.hold_prob > 0.0:
-        sample = _holding_targets(sample, uniforms[n_sampler : n_sampler + n].T, k.hold_prob)
+        u_hold = uniforms[n_sampler : n_sampler + n].T
+        u_hold = u_hold[:, :1].expand_as(u_hold) if k.hold_episode else u_hold
+        sample = _holding_targets(sample, u_hold, k.hold_prob)
         n_sampler += n
     if file is not None:
         sample = _file_episodes(file[0], uniforms[n_sampler:], file[1], file[2], sample)

@@ -198,6 +198,23 @@ def test_hold_prob_makes_sampler_targets_hold_and_stay_silent(kwargs):
     assert float(turn[~held & present[:, None, :].expand_as(held)].max()) > 0.01
 
 
+def test_hold_scope_episode_makes_all_targets_hold_together():
+    """scenario.hold_scope=episode: one draw per episode, so every present ship but the first
+    holds or none does, in a share of the episodes within 4 sigma of hold_prob."""
+    p, B = 0.3, 2000
+    env = ShipCollisionEnv(
+        B, seed=2, n_ships=4, fleet_sizes=[2, 4], hold_prob=p, hold_scope="episode"
+    )
+    env.reset()
+    present = env.scripted[:, 1:] != 3
+    hold = env.scripted[:, 1:] == 1
+    all_hold, none_hold = (hold | ~present).all(-1), ~hold.any(-1)
+    assert bool((all_hold | none_hold).all()) and bool(env.scripted[:, 0].eq(0).all())
+    share = float(all_hold.float().mean())
+    assert abs(share - p) < 4 * math.sqrt(p * (1 - p) / B)
+    assert torch.equal(env.talks[:, 1:], present & ~hold)
+
+
 def test_targets_hold_mode_makes_targets_scripted_and_silent():
     env = ShipCollisionEnv(4, n_ships=2, file="imazu", file_targets="hold", seed=0)
     env.reset()
