@@ -41,7 +41,10 @@ def evaluate(policy: str, *options: str, figure: str | None = None) -> dict:
     the per-case figure it drew (``render=true``)."""
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "marine_rl.evaluate", policy, *options, f"output_dir={out}"]
-        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=True)
+        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if done.returncode != 0:  # the evaluator's one-line message (a bad override, …)
+            lines = (done.stderr or done.stdout).strip().splitlines() or ["no output"]
+            sys.exit(f"{' '.join(cmd[2:4])} failed: {lines[-1]}")
         drawn = next(Path(out).glob("cases_*.png"), None)
         if drawn is not None and figure is not None:
             shutil.copy(drawn, RESULTS / "figures" / figure)
