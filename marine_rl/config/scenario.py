@@ -201,6 +201,11 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # revolutions x U[overtaken_speed_ratio_min, _max], starting that much nearer P so it still
     # arrives with the others, as Imazu's slow targets) with this probability; 0: all at speed
     ring_slow_prob: float = param(0.0, 0.0, 1.0)
+    # the sampler's ring episodes (N > 2): with this probability ship 1 leaves its bearing and
+    # sails ahead of the first ship on its course (± overtaking_course_jitter_deg), slow as
+    # above and arriving at P with the rest (Imazu's "0s" targets: an overtaking inside a
+    # multi-ship encounter); its goal and the first ship's as in the two-ship overtaking
+    ring_overtaking_prob: float = param(0.0, 0.0, 1.0)
 
     def check(self, prefix: str = "scenario.") -> None:
         ShipScenarioConfig.check(self, prefix)
@@ -213,11 +218,12 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
                 f"{prefix}ring_min_gap_deg", self.ring_min_gap_deg, 0.0, limit, high_inclusive=False
             )
         sampler = self.file is None or self.file_fraction < 1.0
-        if self.ring_slow_prob > 0.0 and self.n_ships <= 2 and sampler:  # rings need 3+ ships
-            raise ConfigError(
-                f"{prefix}ring_slow_prob={self.ring_slow_prob} acts on rings of more than two "
-                f"ships: allowed with {prefix}n_ships >= 3 (now {self.n_ships})"
-            )
+        for name in ("ring_slow_prob", "ring_overtaking_prob"):  # rings need 3+ ships
+            if getattr(self, name) > 0.0 and self.n_ships <= 2 and sampler:
+                raise ConfigError(
+                    f"{prefix}{name}={getattr(self, name)} acts on rings of more than two "
+                    f"ships: allowed with {prefix}n_ships >= 3 (now {self.n_ships})"
+                )
 
 
 @dataclass

@@ -166,6 +166,7 @@ class ShipCollisionEnv(ShipEnvBase):
             hold_prob=cfg.hold_prob,
             hold_episode=cfg.hold_scope == "episode",
             ring_slow_prob=cfg.ring_slow_prob,
+            ring_overtaking_prob=cfg.ring_overtaking_prob,
             pid_kp=pid.kp,
             pid_kd=pid.kd,
         )
@@ -276,9 +277,11 @@ class ShipCollisionEnv(ShipEnvBase):
             fleet_uniforms(n) if self.constants.fleet_sizes is None else mixed_fleet_uniforms(n)
         )
         slow = n if self.constants.ring_slow_prob > 0.0 else 0  # one per ship for its speed
+        overtaken = 3 if self.constants.ring_overtaking_prob > 0.0 else 0  # draw, ρ, course
         scaled = self.constants.geometry_scale_max > 1.0  # one uniform for the scale
         roles = n if self.constants.hold_prob > 0.0 else 0  # one per ship for its role
-        draws = sampler + slow + int(scaled) + roles + (0 if self._file is None else 2 + n)
+        draws = sampler + slow + overtaken + int(scaled) + roles
+        draws += 0 if self._file is None else 2 + n
         uniforms = self._rand(draws, self.num_envs)
         fields, ep, out = self._restart_fn(
             self.constants,

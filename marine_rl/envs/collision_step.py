@@ -82,6 +82,7 @@ class Constants(NamedTuple):
     hold_prob: float  # P(a sampler ship but the first holds course, silent)
     hold_episode: bool  # hold_prob draws all ships but the first together, not each alone
     ring_slow_prob: float  # P(a ring ship but the first is slow, arriving at P with the rest)
+    ring_overtaking_prob: float  # P(ring ship 1 sails slow ahead of the first on its course)
     pid_kp: float  # the scripted "pid" ships' rudder law (the PID baseline's defaults)
     pid_kd: float  # s
 
@@ -348,10 +349,56 @@ def _slow_ring_ships(sample: dict, u: torch.Tensor, prob: float, cfg) -> dict:
     }
 
 
+def _overtaken_ring_ship(sample: dict, u: torch.Tensor, prob: float, cfg) -> dict:
+    """``sample`` (P at the origin) with ship 1 of a ring episode (more than two ships
+    present) moved ahead of the first ship where ``u[:, 0]`` < ``prob`` (``u [B, 3]``): on the
+    first ship's bearing turned by δ = ±``cfg.overtaking_course_jitter_deg``·(2u₂ − 1) about
+    P, heading the first ship's + δ, speed and revolutions × ρ = ρ_min + (ρ_max − ρ_min)·u₁
+    (``cfg.overtaken_speed_ratio_min/max``) and ρ times as far from P, so that the first ship
+    comes up on it from astern as both reach P with the rest; goals as the two-ship
+    overtaking's: ρ·``goal_distance`` beyond P for ship 1, and with ``overtaking_goal_gap`` the
+    first ship's that far beyond it (at least ``goal_distance``)."""
+    B, n = sample["heading"].shape
+    present = sample.get("scripted", torch.zeros(B, n, dtype=torch.long, device=u.device)) != ABSENT
+    move = (u[:, :1] < prob) & (present.sum(-1, keepdim=True) > 2)  # [B, 1]
+    low, high = cfg.overtaken_speed_ratio_min, cfg.overtaken_speed_ratio_max
+    rho = low + (high - low) * u[:, 1]
+    delta = math.radians(cfg.overtaking_course_jitter_deg) * (2 * u[:, 2] - 1)
+    r0, psi0 = sample["radius"][:, 0], sample["heading"][:, 0]
+    bearing = torch.atan2(sample["position"][:, 0, 1], sample["position"][:, 0, 0]) + delta
+    heading1 = colregs.wrap_to_pi(psi0 + delta)
+    goal0 = sample["goal"][:, 0]
+    if cfg.overtaking_goal_gap is not None:  # the first ship's goal past the overtaken one's
+        beyond = (rho * cfg.goal_distance + cfg.overtaking_goal_gap).clamp(min=cfg.goal_distance)
+        goal0 = sample["position"][:, 0] + (r0 + beyond).unsqueeze(-1) * colregs.heading_vector(
+            psi0
+        )
+    position1 = (rho * r0).unsqueeze(-1) * colregs.heading_vector(bearing)
+    goal1 = position1 + (rho * (r0 + cfg.goal_distance)).unsqueeze(-1) * colregs.heading_vector(
+        heading1
+    )
+    new = {  # ships 0 and 1 where moved: [B, 2, ...]
+        "position": (sample["position"][:, 0], position1),
+        "heading": (psi0, heading1),
+        "radius": (r0, rho * r0),
+        "speed": (sample["speed"][:, 0], sample["speed"][:, 0] * rho),
+        "rev_fraction": (sample["rev_fraction"][:, 0], sample["rev_fraction"][:, 0] * rho),
+        "goal": (goal0, goal1),
+    }
+    out = dict(sample)
+    for key, (first, second) in new.items():
+        head = torch.stack((first, second), dim=1)
+        old = sample[key]
+        where = move.view(B, 1, *([1] * (old.dim() - 2)))
+        out[key] = torch.cat((torch.where(where, head, old[:, :2]), old[:, 2:]), dim=1)
+    return out
+
+
 def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, file, draws):
-    """New episodes from ``uniforms [fleet_uniforms(n) (+ n) (+ 1) (+ n) (+ 2 + n), B]`` in
-    the envs of ``mask [B]``: the sampler's, then with ``k.ring_slow_prob`` > 0 one per ship
-    for its speed, with ``k.geometry_scale_max`` > 1 one for the scale, with ``k.hold_prob``
+    """New episodes from ``uniforms [fleet_uniforms(n) (+ n) (+ 3) (+ 1) (+ n) (+ 2 + n), B]``
+    in the envs of ``mask [B]``: the sampler's, then with ``k.ring_slow_prob`` > 0 one per ship
+    for its speed, with ``k.ring_overtaking_prob`` > 0 three for ship 1's overtaken course,
+    with ``k.geometry_scale_max`` > 1 one for the scale, with ``k.hold_prob``
     > 0 one per ship for its role (the first for all with ``k.hold_episode``); ``file``:
     None, or (case tensors, fraction, heading jitter [rad]) of a scenario file, whose draws are
     the last 2 + n uniforms; ``draws``: the noisy sensor's.
@@ -372,6 +419,10 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
         u_slow = uniforms[n_sampler : n_sampler + n].T
         sample = _slow_ring_ships(sample, u_slow, k.ring_slow_prob, cfg)
         n_sampler += n
+    if k.ring_overtaking_prob > 0.0:
+        u_ahead = uniforms[n_sampler : n_sampler + 3].T
+        sample = _overtaken_ring_ship(sample, u_ahead, k.ring_overtaking_prob, cfg)
+        n_sampler += 3
     if k.geometry_scale_max > 1.0:
         sample = scale_about_meeting_point(sample, uniforms[n_sampler], k.geometry_scale_max)
         n_sampler += 1

@@ -41,8 +41,9 @@ def _with_scenario(config: dict[str, Any], changes: dict[str, Any]) -> dict[str,
         )
     if "n_ships" in changes and "fleet_sizes" not in changes:
         changes = {**changes, "fleet_sizes": None}  # exactly that many ships, not the mix
-    if changes.get("n_ships", 3) <= 2 and "ring_slow_prob" not in changes:
-        changes = {**changes, "ring_slow_prob": 0.0}  # two ships meet in no ring
+    if changes.get("n_ships", 3) <= 2:  # two ships meet in no ring
+        rings = {"ring_slow_prob": 0.0, "ring_overtaking_prob": 0.0}
+        changes = {**rings, **changes}
     return {**config, "scenario": {**config["scenario"], **changes}}
 
 

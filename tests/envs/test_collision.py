@@ -168,6 +168,52 @@ def test_ring_slow_prob_makes_ring_targets_slow_and_nearer_p_on_the_same_bearing
     assert (two["n_ships"], two["fleet_sizes"], two["ring_slow_prob"]) == (2, None, 0.0)
 
 
+@pytest.mark.parametrize("kwargs", [{"n_ships": 4}, {"n_ships": 6, "fleet_sizes": [2, 4, 6]}])
+def test_ring_overtaking_prob_puts_ship_1_slow_ahead_of_the_first_on_its_course(kwargs):
+    """scenario.ring_overtaking_prob: in that share of the ring episodes (binomial, 4 sigma)
+    ship 1 sails ahead of the first ship on its course (within overtaking_course_jitter_deg,
+    about P), slow by rho in [rho_min, rho_max] and rho times as far from P, so that both
+    straight courses reach P together; its goal rho * goal_distance beyond P and the first
+    ship's overtaking_goal_gap beyond that; every other ship and episode unchanged."""
+    p, B, gap = 0.5, 1000, 21.0
+    base = ShipCollisionEnv(B, seed=3, overtaking_goal_gap=gap, **kwargs)
+    ahead = ShipCollisionEnv(B, seed=3, overtaking_goal_gap=gap, ring_overtaking_prob=p, **kwargs)
+    base.reset(), ahead.reset()
+    s0, s1 = base.ship_state, ahead.ship_state
+    ring = (s0[..., :2].norm(dim=-1) < 1e4).sum(-1) > 2  # absent ships sail far
+    rho = ahead.rev_limit[:, 1] / base.rev_limit[:, 1]
+    moved = rho < 1.0
+    assert not bool((moved & ~ring).any())
+    share, m = float(moved[ring].float().mean()), int(ring.sum())
+    assert abs(share - p) < 4 * math.sqrt(p * (1 - p) / m)
+    cfg = ahead.encounter_cfg
+    assert float(rho[moved].min()) >= cfg.overtaken_speed_ratio_min - 1e-6
+    assert float(rho[moved].max()) <= cfg.overtaken_speed_ratio_max + 1e-6
+    torch.testing.assert_close(s1[~moved], s0[~moved])
+    torch.testing.assert_close(s1[:, 2:], s0[:, 2:])
+    first, second = s1[moved, 0], s1[moved, 1]
+    r0, r1 = first[:, :2].norm(dim=-1), second[:, :2].norm(dim=-1)
+    torch.testing.assert_close(r1, rho[moved] * r0)
+    turn = torch.atan2(second[:, 1], second[:, 0]) - torch.atan2(first[:, 1], first[:, 0])
+    turn = torch.remainder(turn + math.pi, 2 * math.pi) - math.pi  # bearing about P
+    jitter = math.radians(cfg.overtaking_course_jitter_deg)
+    assert float(turn.abs().max()) <= jitter + 1e-5 and float(turn.abs().max()) > 0.8 * jitter
+    heading_turn = torch.remainder(second[:, PSI] - first[:, PSI] + math.pi, 2 * math.pi) - math.pi
+    torch.testing.assert_close(heading_turn, turn, atol=1e-5, rtol=0)
+    torch.testing.assert_close(second[:, U], first[:, U] * rho[moved])
+    beyond0 = (ahead.goal[moved, 0] - first[:, :2]).norm(dim=-1) - r0  # past P [m]
+    beyond1 = (ahead.goal[moved, 1] - second[:, :2]).norm(dim=-1) - r1
+    torch.testing.assert_close(beyond1, rho[moved] * cfg.goal_distance)
+    torch.testing.assert_close(beyond0, (beyond1 + gap).clamp(min=cfg.goal_distance))
+    with pytest.raises(ConfigError, match=r"ring_overtaking_prob=0\.5 acts on rings"):
+        ShipCollisionEnv(4, n_ships=2, ring_overtaking_prob=p)
+    trained = {"name": "collision", "n_ships": 6, "ring_overtaking_prob": p}  # scored at N = 2
+    assert (
+        _with_scenario({"scenario": trained}, {"n_ships": 2})["scenario"]["ring_overtaking_prob"]
+        == 0
+    )
+
+
 # ---- partial resets ------------------------------------------------------------------------------
 @pytest.mark.parametrize("n_ships", [2, 3])
 def test_partial_reset_changes_only_reset_envs(n_ships):
