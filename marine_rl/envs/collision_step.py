@@ -24,6 +24,7 @@ from marine_rl.maritime.encounters import (
     fleet_uniforms,
     mixed_fleet_from_uniforms,
     mixed_fleet_uniforms,
+    overtaking_goal_beyond,
     scale_about_meeting_point,
 )
 from marine_rl.maritime.scenario_file import ROLES
@@ -369,7 +370,7 @@ def _overtaken_ring_ship(sample: dict, u: torch.Tensor, prob: float, cfg) -> dic
     heading1 = colregs.wrap_to_pi(psi0 + delta)
     goal0 = sample["goal"][:, 0]
     if cfg.overtaking_goal_gap is not None:  # the first ship's goal past the overtaken one's
-        beyond = (rho * cfg.goal_distance + cfg.overtaking_goal_gap).clamp(min=cfg.goal_distance)
+        beyond = overtaking_goal_beyond(cfg, rho)
         goal0 = sample["position"][:, 0] + (r0 + beyond).unsqueeze(-1) * colregs.heading_vector(
             psi0
         )

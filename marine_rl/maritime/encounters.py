@@ -80,6 +80,12 @@ def fleet_uniforms(n_ships: int) -> int:
     return ENCOUNTER_UNIFORMS if n_ships == 2 else 2 + 3 * n_ships
 
 
+def overtaking_goal_beyond(cfg: EncounterConfig, rho: Tensor) -> Tensor:
+    """How far beyond P [m] the overtaking ship's goal lies with ``cfg.overtaking_goal_gap``:
+    that gap past the overtaken ship's goal (ρ·``goal_distance``), at least ``goal_distance``."""
+    return torch.clamp(rho * cfg.goal_distance + cfg.overtaking_goal_gap, min=cfg.goal_distance)
+
+
 def encounters_from_uniforms(cfg: EncounterConfig, speed: float, u: Tensor) -> dict[str, Tensor]:
     """Two-ship encounters (module docstring) from ``u [ENCOUNTER_UNIFORMS, ...]`` uniforms in
     [0, 1) (draw-leading, so a compiled kernel reads each draw contiguously), at straight-line
@@ -145,9 +151,7 @@ def encounters_from_uniforms(cfg: EncounterConfig, speed: float, u: Tensor) -> d
     position = -radius.unsqueeze(-1) * heading_vector(track)  # P is the origin
     beyond = cfg.goal_distance * ratio  # goals beyond P; the slow ship's ρ times as far
     if cfg.overtaking_goal_gap is not None:  # the fast ship's goal that far past the slow one's
-        fast = torch.clamp(
-            rho.unsqueeze(-1) * cfg.goal_distance + cfg.overtaking_goal_gap, min=cfg.goal_distance
-        )
+        fast = overtaking_goal_beyond(cfg, rho.unsqueeze(-1))
         beyond = torch.where(overtaking.unsqueeze(-1) & (ratio == 1.0), fast, beyond)
     goal = position + (radius + beyond).unsqueeze(-1) * heading_vector(heading)
     return {
