@@ -22,29 +22,30 @@ from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 
 from marine_rl.algos.networks import mlp
-from marine_rl.maritime.sensing import SENSED_FEATURES
 
 
 @dataclass(frozen=True)
 class FleetLayout:
     """Where a ship's inputs sit: ``own`` observation values first, then ``sensed_slots``
-    AIS slots of :data:`SENSED_FEATURES` values (presence flag last); ``message`` values per
-    sender in ``message_in``."""
+    AIS slots of ``sensed_features`` values each (presence flag last;
+    :mod:`marine_rl.maritime.sensing`); ``message`` values per sender in ``message_in``."""
 
     own: int
     sensed_slots: int
+    sensed_features: int
     message: int
     present: bool = False  # the env marks absent ships (("ships", "present"))
 
     @classmethod
     def of_env(cls, env) -> FleetLayout:
         """The layout of a collision env (:class:`~marine_rl.envs.collision.ShipCollisionEnv`)."""
-        layout = env.observation_layout
-        sensed = layout.get("sensed")
-        slots = 0 if sensed is None else (sensed.stop - sensed.start) // SENSED_FEATURES
+        sensing = env.sensing
+        slots = 0 if sensing is None else sensing.k
+        width = 0 if sensing is None else sensing.features
         return cls(
-            own=env.ship_obs_dim - slots * SENSED_FEATURES,
+            own=env.ship_obs_dim - slots * width,
             sensed_slots=slots,
+            sensed_features=width,
             message=env.message_dim,
             present=env.constants.fleet_sizes is not None,
         )
@@ -92,7 +93,7 @@ class ShipEncoder(nn.Module):
         super().__init__()
         self.layout = layout
         self.messages = SetPool(layout.message, embed) if layout.message else None
-        self.sensed = SetPool(SENSED_FEATURES, embed) if layout.sensed_slots else None
+        self.sensed = SetPool(layout.sensed_features, embed) if layout.sensed_slots else None
         self.out_dim = layout.own + sum(
             p.out_dim for p in (self.messages, self.sensed) if p is not None
         )
@@ -108,7 +109,9 @@ class ShipEncoder(nn.Module):
             heard = message_in.unflatten(-1, (-1, self.layout.message))  # [..., n, n-1, k]
             parts.append(self.messages(heard, None if present is None else senders(present)))
         if self.sensed is not None:
-            slots = observation[..., self.layout.own :].unflatten(-1, (-1, SENSED_FEATURES))
+            slots = observation[..., self.layout.own :].unflatten(
+                -1, (-1, self.layout.sensed_features)
+            )
             parts.append(self.sensed(slots, slots[..., -1] > 0.5))
         return torch.cat(parts, dim=-1)
 

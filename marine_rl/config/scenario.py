@@ -165,8 +165,9 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # (everything relative to the own ship: unchanged by a rotation or translation of the scene)
     frame: str = param("earth", choices=("earth", "ego"))
     # AIS/radar-like sensing of the sensing_k nearest ships within sensing_range [m], beside the
-    # messages (marine_rl.maritime.sensing); none: the paper's blind ships
-    sensing: str = param("none", choices=("none", "ais"))
+    # messages (marine_rl.maritime.sensing); arpa: AIS plus each sensed ship's relative velocity,
+    # DCPA and TCPA (a radar's ARPA plot); none: the paper's blind ships
+    sensing: str = param("none", choices=("none", "ais", "arpa"))
     sensing_k: int = param(3, 1)
     sensing_range: float = param(200.0, 0.0, 10_000.0, low_open=True)
     sensing_position_noise: float = param(0.0, 0.0)  # m, standard deviation

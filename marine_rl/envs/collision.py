@@ -23,7 +23,8 @@ One group ``"ships"`` [num_envs, n_ships].
   the observation carries P in the ship's body frame (x forward, y to starboard) / R2, so that
   a rotated or translated scene gives the same observations.
 - ``sensing="ais"``: the observation ends with the ``sensing_k`` nearest ships within
-  ``sensing_range`` (:mod:`marine_rl.maritime.sensing`), beside the messages.
+  ``sensing_range`` (:mod:`marine_rl.maritime.sensing`), beside the messages; ``"arpa"``: the
+  same with each sensed ship's relative velocity, DCPA and TCPA added.
 - ``file``: episodes from a scenario file (:mod:`marine_rl.maritime.scenario_file`) instead of
   (or, with ``file_fraction`` < 1, beside) the sampler. Its scripted ships (roles ``hold`` and
   ``pid``) ignore the policy's physical actions; silent ships' messages are not delivered; the
@@ -66,7 +67,7 @@ from marine_rl.envs.episodes import at_end, first_episode_end, path_length, rate
 from marine_rl.maritime import colregs
 from marine_rl.maritime.encounters import fleet_uniforms, mixed_fleet_uniforms
 from marine_rl.maritime.scenario_file import case_tensors, load_scenario_file
-from marine_rl.maritime.sensing import SENSED_FEATURES, Sensing, sensing_draws
+from marine_rl.maritime.sensing import Sensing, sensing_draws
 
 #: Encounter code -> name in the evaluation JSON.
 ENCOUNTER_NAMES = {
@@ -119,8 +120,9 @@ class ShipCollisionEnv(ShipEnvBase):
             self.params.L if cfg.collision_distance is None else cfg.collision_distance
         )
         self.sensing = None
-        if cfg.sensing == "ais":
+        if cfg.sensing != "none":
             self.sensing = Sensing(
+                cpa=cfg.sensing == "arpa",
                 k=cfg.sensing_k,
                 range=cfg.sensing_range,
                 position_noise=cfg.sensing_position_noise,
@@ -205,7 +207,7 @@ class ShipCollisionEnv(ShipEnvBase):
         names = ("delta", "beta", *frame, "goal_distance", "goal_bearing", "u", "v", "r")
         fields = [(name, 1) for name in names]
         if self.sensing is not None:
-            fields.append(("sensed", self.sensing.k * SENSED_FEATURES))
+            fields.append(("sensed", self.sensing.k * self.sensing.features))
         return fields
 
     def _sensing_draws(self) -> torch.Tensor | None:

@@ -4,6 +4,12 @@ Pure tensor code (compiles inside the env's step). Per sensed slot, in the obser
 (x forward, y to starboard): relative position / ``scale``, sin and cos of the relative course
 ψ_j − ψ_i, speed over ground / ``speed_scale``, and a presence flag (1 sensed, 0 empty slot; an
 empty slot is all zeros). Slots are ordered nearest first.
+
+With ``Sensing.cpa`` (``scenario.sensing=arpa``: what a radar's ARPA plots) four values come
+before the presence flag: the relative velocity v_j − v_i in the body frame / ``speed_scale``,
+the distance at the closest point of approach DCPA / ``scale`` and the time to it
+min(TCPA, ``tcpa_horizon``) / ``tcpa_horizon`` (:func:`~marine_rl.maritime.colregs.cpa`; a pair
+already opening has TCPA 0 and DCPA its distance now), computed from the sensed (noisy) values.
 """
 
 from __future__ import annotations
@@ -13,20 +19,32 @@ from typing import NamedTuple
 
 import torch
 
-#: Values per sensed ship.
+from marine_rl.maritime.colregs import RISK_TCPA, cpa
+
+#: Values per sensed ship (AIS).
 SENSED_FEATURES = 6
+#: Values ARPA adds per sensed ship: relative velocity (2), DCPA, TCPA.
+CPA_FEATURES = 4
 
 
 class Sensing(NamedTuple):
     """What the sensor sees: ``k`` slots, ``range`` [m]; noise standard deviations
     ``position_noise`` [m] and ``course_noise`` [rad]; ``dropout``: probability that a ship in
-    range is missed at a step."""
+    range is missed at a step; ``cpa``: add ARPA's values (module docstring), TCPA capped at
+    ``tcpa_horizon`` [s]."""
 
     k: int
     range: float
     position_noise: float = 0.0
     course_noise: float = 0.0
     dropout: float = 0.0
+    cpa: bool = False
+    tcpa_horizon: float = RISK_TCPA
+
+    @property
+    def features(self) -> int:
+        """Values per sensed slot."""
+        return SENSED_FEATURES + (CPA_FEATURES if self.cpa else 0)
 
     @property
     def noisy(self) -> bool:
@@ -53,7 +71,7 @@ def sense(
     speed_scale: float,
     draws: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """The sensed ships ``[B, n, k · SENSED_FEATURES]`` (module docstring) of ships at
+    """The sensed ships ``[B, n, k · s.features]`` (module docstring) of ships at
     ``position [B, n, 2]`` [m] with ``heading [B, n]`` [rad] and ``velocity [B, n, 2]`` [m/s];
     ``draws``: :func:`sensing_draws` where the sensor is noisy."""
     n = position.shape[-2]
@@ -63,9 +81,11 @@ def sense(
     eye = torch.eye(n, dtype=torch.bool, device=position.device)
     dist = torch.linalg.vector_norm(rel, dim=-1)
     seen = (dist <= s.range) & ~eye
+    turn = None
     if draws is not None:
         rel = rel + s.position_noise * draws[:2].movedim(0, -1)
-        course = course + s.course_noise * draws[2]
+        turn = s.course_noise * draws[2]
+        course = course + turn
         seen = seen & (draws[3] >= s.dropout)
     slots = min(s.k, n - 1)
     nearest, index = torch.where(seen, dist, math.inf).topk(slots, dim=-1, largest=False)
@@ -77,19 +97,44 @@ def sense(
     c, sn = torch.cos(heading).unsqueeze(-1), torch.sin(heading).unsqueeze(-1)
     rx, ry = pick(rel[..., 0]), pick(rel[..., 1])
     dpsi = pick(course)
-    features = torch.stack(
-        (
-            (rx * c + ry * sn) / scale,
-            (ry * c - rx * sn) / scale,
-            torch.sin(dpsi),
-            torch.cos(dpsi),
-            pick(speed) / speed_scale,
-            torch.ones_like(dpsi),
-        ),
-        dim=-1,
-    )
+    values = [
+        (rx * c + ry * sn) / scale,
+        (ry * c - rx * sn) / scale,
+        torch.sin(dpsi),
+        torch.cos(dpsi),
+        pick(speed) / speed_scale,
+    ]
+    if s.cpa:
+        v_j = velocity.unsqueeze(-3).expand(*course.shape, 2)  # [B, i, j, 2] = v_j
+        v_j = torch.stack((pick(v_j[..., 0]), pick(v_j[..., 1])), dim=-1)
+        turn = None if turn is None else pick(turn)
+        rel_picked = torch.stack((rx, ry), dim=-1)
+        values += _cpa_values(s, rel_picked, turn, v_j, velocity, heading, scale, speed_scale)
+    features = torch.stack((*values, torch.ones_like(dpsi)), dim=-1)
     features = torch.where(present.unsqueeze(-1), features, 0.0)  # [B, n, slots, F]
     if slots < s.k:
-        pad = features.new_zeros(*features.shape[:-2], s.k - slots, SENSED_FEATURES)
+        pad = features.new_zeros(*features.shape[:-2], s.k - slots, s.features)
         features = torch.cat((features, pad), dim=-2)
     return features.flatten(-2)
+
+
+def _cpa_values(s: Sensing, rel, turn, v_j, velocity, heading, scale, speed_scale) -> list:
+    """ARPA's values ``[B, n, slots]`` each (module docstring) of the picked slots: ``rel``
+    ``[B, n, slots, 2]`` [m] and ``v_j`` [m/s] the sensed ships' relative positions and
+    velocities (earth frame), ``turn`` the course noise [rad] on them (or None), ``velocity
+    [B, n, 2]`` and ``heading [B, n]`` the observers'."""
+    if turn is not None:  # the sensed course is off by the noise, and so is the velocity
+        cn, sn = torch.cos(turn), torch.sin(turn)
+        v_j = torch.stack(
+            (v_j[..., 0] * cn - v_j[..., 1] * sn, v_j[..., 0] * sn + v_j[..., 1] * cn), dim=-1
+        )
+    vr = v_j - velocity.unsqueeze(-2)
+    origin = rel.new_zeros(2)
+    dcpa, tcpa = cpa(origin, origin, rel, vr)
+    c, sn = torch.cos(heading).unsqueeze(-1), torch.sin(heading).unsqueeze(-1)
+    return [
+        (vr[..., 0] * c + vr[..., 1] * sn) / speed_scale,
+        (vr[..., 1] * c - vr[..., 0] * sn) / speed_scale,
+        dcpa / scale,
+        tcpa.clamp(max=s.tcpa_horizon) / s.tcpa_horizon,
+    ]

@@ -11,7 +11,7 @@ from marine_rl.envs import make_env
 from marine_rl.errors import ConfigError
 from marine_rl.maritime.sensing import SENSED_FEATURES
 
-LAYOUT = FleetLayout(own=9, sensed_slots=3, message=3)
+LAYOUT = FleetLayout(own=9, sensed_slots=3, sensed_features=SENSED_FEATURES, message=3)
 OBS = LAYOUT.own + LAYOUT.sensed_slots * SENSED_FEATURES
 
 

@@ -9,13 +9,13 @@ import yaml
 
 from marine_rl.envs.collision import ShipCollisionEnv, closest_approach_summary
 from marine_rl.errors import ConfigError
-from marine_rl.maritime.colregs import heading_vector
+from marine_rl.maritime.colregs import heading_vector, pairwise_cpa
 from marine_rl.maritime.scenario_file import (
     case_tensors,
     load_scenario_file,
     parse_scenario_file,
 )
-from marine_rl.maritime.sensing import SENSED_FEATURES
+from marine_rl.maritime.sensing import CPA_FEATURES, SENSED_FEATURES
 
 ACTION = ("ships", "action")
 INFO = ("ships", "info")
@@ -242,7 +242,7 @@ def _rotated(cases_ships, angle_deg: float, shift: tuple[float, float]) -> dict:
     return {"ships": ships, "meeting_point": move([0.0, 0.0])}
 
 
-@pytest.mark.parametrize("sensing", ["none", "ais"])
+@pytest.mark.parametrize("sensing", ["none", "ais", "arpa"])
 def test_ego_observations_do_not_change_when_the_scene_turns(tmp_path, sensing):
     """The same crossing, rotated by 0°, 90°, 137° and 225° and moved: identical observations
     (and so actions) over 20 steps of the same actions."""
@@ -319,6 +319,62 @@ def test_ais_sees_the_nearest_ships_in_the_body_frame(tmp_path):
         ]
     )
     assert torch.allclose(sensed, expected, atol=1e-5)
+
+
+def test_arpa_adds_relative_velocity_dcpa_and_tcpa(tmp_path):
+    """The AIS scene above through ARPA: a crossing ship 70 m to starboard heading west at the
+    own speed U closes at (−U, −U), reaches CPA after 35 m / U at 35√2 m; the slow ship astern
+    is opening (TCPA 0, DCPA its distance now)."""
+    cases = [
+        {
+            "ships": [
+                ship(0, 0, 0, [50, 0]),
+                ship(0, 70, -90, [0, 0]),
+                ship(-30, 0, 0, [50, 0], speed=0.5),
+            ]
+        }
+    ]
+    options = {"n_ships": 3, "file": write(tmp_path, cases), "sensing_k": 2, "seed": 0}
+    ais = ShipCollisionEnv(1, sensing="ais", **options)
+    arpa = ShipCollisionEnv(1, sensing="arpa", **options)
+    width = SENSED_FEATURES + CPA_FEATURES
+    sensed = arpa.reset()[OBS][0, 0, arpa.observation_layout["sensed"]].reshape(2, width)
+    seen_by_ais = ais.reset()[OBS][0, 0, ais.observation_layout["sensed"]].reshape(2, -1)
+    assert torch.equal(sensed[:, :5], seen_by_ais[:, :5])  # AIS's values first, presence last
+    assert torch.equal(sensed[:, -1], seen_by_ais[:, -1])
+    r2, U, horizon = arpa.encounter_cfg.r2, arpa.encounter_cfg.speed, arpa.sensing.tcpa_horizon
+    astern = [-0.5, 0.0, 30 / r2, 0.0]
+    crossing = [-1.0, -1.0, 35 * math.sqrt(2) / r2, min(35 / U, horizon) / horizon]
+    expected = torch.tensor([astern, crossing])  # nearest first: astern at 30 m, crossing 70 m
+    assert torch.allclose(sensed[:, 5:9], expected, atol=1e-4)
+
+
+def test_arpa_cpa_matches_the_pairs_cpa_in_a_sampled_fleet():
+    """Over sampled six-ship scenes each slot's DCPA and TCPA are those of the sensed pair
+    (:func:`colregs.pairwise_cpa`), whichever ship the slot holds."""
+    env = ShipCollisionEnv(
+        200,
+        n_ships=6,
+        sensing="arpa",
+        sensing_k=3,
+        sensing_range=1e4,
+        seed=0,
+        dtype=torch.float64,
+    )
+    td = env.rollout(5, constant_actions(env, torch.tensor([1.0, 0.3, 0, 0, 0])))[:, -1]
+    info = td["next", *INFO]
+    obs = td["next", *OBS]
+    slots = obs[..., env.observation_layout["sensed"]].unflatten(-1, (3, env.sensing.features))
+    dcpa, tcpa = pairwise_cpa(info["position"], info["velocity"])
+    dist = torch.linalg.vector_norm(
+        info["position"].unsqueeze(-3) - info["position"].unsqueeze(-2), dim=-1
+    )
+    index = dist.masked_fill(torch.eye(6, dtype=torch.bool), math.inf).argsort(-1)[..., :3]
+    r2, horizon = env.encounter_cfg.r2, env.sensing.tcpa_horizon
+    assert torch.allclose(slots[..., 7], dcpa.gather(-1, index) / r2, atol=1e-9)
+    assert torch.allclose(
+        slots[..., 8], tcpa.gather(-1, index).clamp(max=horizon) / horizon, atol=1e-9
+    )
 
 
 def test_ais_noise_has_the_configured_spread():
