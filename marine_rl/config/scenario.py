@@ -182,6 +182,9 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # the roles of every ship but the first: file (as written), learned, hold (hold course and
     # stay silent)
     file_targets: str = param("file", choices=("file", "learned", "hold"))
+    # the learned ships' start heading ± this (uniform) in the file's episodes (e.g. with
+    # episodes_per_case > 1, how robust a pass is); None: the file's own heading_jitter_deg
+    file_heading_jitter_deg: float | None = param(None, 0.0, 45.0)
     # a mix of fleet sizes: each episode has N ships, N drawn uniformly from this list (each in
     # [2, n_ships]; a size listed twice is drawn twice as often); the env's other ships are
     # absent (far away, silent, masked: the ("ships", "present") observation); None: always

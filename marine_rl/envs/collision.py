@@ -136,7 +136,10 @@ class ShipCollisionEnv(ShipEnvBase):
             self.case_names, cases = case_tensors(
                 scenario, n_ships, self.params.L, self.encounter_cfg.speed, self.device, dtype
             )
-            jitter = math.radians(scenario.heading_jitter_deg)
+            jitter = scenario.heading_jitter_deg
+            if cfg.file_heading_jitter_deg is not None:
+                jitter = cfg.file_heading_jitter_deg
+            jitter = math.radians(jitter)
             self._file = (cases, float(cfg.file_fraction), jitter)
             if scenario.max_steps is not None:  # the episode length the file's cases need
                 self.max_steps = scenario.max_steps

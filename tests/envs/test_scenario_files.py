@@ -107,6 +107,28 @@ def test_env_plays_the_cases_in_order():
     assert torch.allclose(td[INFO]["goal"], t["goal"].repeat(2, 1, 1))
 
 
+def test_file_heading_jitter_turns_the_learned_ships_only():
+    """``scenario.file_heading_jitter_deg`` overrides the file's jitter (imazu: 0): learned
+    ships start within ±5° of the case's heading, uniform (the std of 400 draws within 4
+    standard errors of 5°/√3), and holding targets exactly on it."""
+    _, t = case_tensors(load_scenario_file("imazu"), 2, L, ShipCollisionEnv(1).cruise_speed)
+    exact = ShipCollisionEnv(400, n_ships=2, file="imazu", seed=0).reset()[INFO]["heading"]
+    assert torch.allclose(exact, t["heading"].repeat(100, 1))
+    for targets in ("learned", "hold"):
+        env = ShipCollisionEnv(
+            400, n_ships=2, file="imazu", file_targets=targets, file_heading_jitter_deg=5.0, seed=0
+        )
+        turn = torch.rad2deg(env.reset()[INFO]["heading"] - t["heading"].repeat(100, 1))
+        own = turn[:, 0]
+        assert float(own.abs().max()) <= 5.0 + 1e-4 and float(own.abs().max()) > 4.5
+        sd = 5.0 / math.sqrt(3)  # a uniform in [-5, 5], kurtosis 1.8:
+        assert abs(float(own.std()) - sd) < 4 * sd * math.sqrt((1.8 - 1) / (4 * 400))
+        if targets == "hold":
+            assert bool((turn[:, 1].abs() < 1e-4).all())
+        else:
+            assert float(turn[:, 1].abs().max()) > 4.5
+
+
 def test_hold_ship_ignores_actions_and_keeps_course(tmp_path):
     file = write(
         tmp_path, [{"ships": [ship(-60, 0, 0, [40, 0]), ship(0, 60, 180, [0, 0], role="hold")]}]
