@@ -97,9 +97,10 @@ def sense(
     c, sn = torch.cos(heading).unsqueeze(-1), torch.sin(heading).unsqueeze(-1)
     rx, ry = pick(rel[..., 0]), pick(rel[..., 1])
     dpsi = pick(course)
+    forward, starboard = _body(rx, ry, c, sn)
     values = [
-        (rx * c + ry * sn) / scale,
-        (ry * c - rx * sn) / scale,
+        forward / scale,
+        starboard / scale,
         torch.sin(dpsi),
         torch.cos(dpsi),
         pick(speed) / speed_scale,
@@ -109,7 +110,7 @@ def sense(
         v_j = torch.stack((pick(v_j[..., 0]), pick(v_j[..., 1])), dim=-1)
         turn = None if turn is None else pick(turn)
         rel_picked = torch.stack((rx, ry), dim=-1)
-        values += _cpa_values(s, rel_picked, turn, v_j, velocity, heading, scale, speed_scale)
+        values += _cpa_values(s, rel_picked, turn, v_j, velocity, (c, sn), scale, speed_scale)
     features = torch.stack((*values, torch.ones_like(dpsi)), dim=-1)
     features = torch.where(present.unsqueeze(-1), features, 0.0)  # [B, n, slots, F]
     if slots < s.k:
@@ -118,11 +119,17 @@ def sense(
     return features.flatten(-2)
 
 
-def _cpa_values(s: Sensing, rel, turn, v_j, velocity, heading, scale, speed_scale) -> list:
+def _body(x: torch.Tensor, y: torch.Tensor, c: torch.Tensor, sn: torch.Tensor):
+    """Earth-frame components turned into the body frame of a ship with cos ψ = ``c``,
+    sin ψ = ``sn``: (forward, starboard)."""
+    return x * c + y * sn, y * c - x * sn
+
+
+def _cpa_values(s: Sensing, rel, turn, v_j, velocity, heading_cs, scale, speed_scale) -> list:
     """ARPA's values ``[B, n, slots]`` each (module docstring) of the picked slots: ``rel``
     ``[B, n, slots, 2]`` [m] and ``v_j`` [m/s] the sensed ships' relative positions and
     velocities (earth frame), ``turn`` the course noise [rad] on them (or None), ``velocity
-    [B, n, 2]`` and ``heading [B, n]`` the observers'."""
+    [B, n, 2]`` the observers' and ``heading_cs`` their (cos ψ, sin ψ) ``[B, n, 1]``."""
     if turn is not None:  # the sensed course is off by the noise, and so is the velocity
         cn, sn = torch.cos(turn), torch.sin(turn)
         v_j = torch.stack(
@@ -131,10 +138,10 @@ def _cpa_values(s: Sensing, rel, turn, v_j, velocity, heading, scale, speed_scal
     vr = v_j - velocity.unsqueeze(-2)
     origin = rel.new_zeros(2)
     dcpa, tcpa = cpa(origin, origin, rel, vr)
-    c, sn = torch.cos(heading).unsqueeze(-1), torch.sin(heading).unsqueeze(-1)
+    forward, starboard = _body(vr[..., 0], vr[..., 1], *heading_cs)
     return [
-        (vr[..., 0] * c + vr[..., 1] * sn) / speed_scale,
-        (vr[..., 1] * c - vr[..., 0] * sn) / speed_scale,
+        forward / speed_scale,
+        starboard / speed_scale,
         dcpa / scale,
         tcpa.clamp(max=s.tcpa_horizon) / s.tcpa_horizon,
     ]
