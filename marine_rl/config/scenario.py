@@ -210,6 +210,11 @@ class CollisionConfig(EncounterConfig, ShipScenarioConfig):
     # above and arriving at P with the rest (Imazu's "0s" targets: an overtaking inside a
     # multi-ship encounter); its goal and the first ship's as in the two-ship overtaking
     ring_overtaking_prob: float = param(0.0, 0.0, 1.0)
+    # share of the sampler's episodes drawn plain, as if ring_bearings, geometry_scale_max,
+    # hold_prob, ring_slow_prob and ring_overtaking_prob were at their defaults (even bearings,
+    # the paper's distances, every ship learned and at speed); the rest get those options, so
+    # one run trains on the default sampler and a widened one together. 0: every episode widened
+    plain_prob: float = param(0.0, 0.0, 1.0)
 
     def check(self, prefix: str = "scenario.") -> None:
         ShipScenarioConfig.check(self, prefix)

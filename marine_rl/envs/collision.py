@@ -172,6 +172,7 @@ class ShipCollisionEnv(ShipEnvBase):
             hold_episode=cfg.hold_scope == "episode",
             ring_slow_prob=cfg.ring_slow_prob,
             ring_overtaking_prob=cfg.ring_overtaking_prob,
+            plain_prob=cfg.plain_prob,
             pid_kp=pid.kp,
             pid_kd=pid.kd,
         )
@@ -285,7 +286,8 @@ class ShipCollisionEnv(ShipEnvBase):
         overtaken = 3 if self.constants.ring_overtaking_prob > 0.0 else 0  # draw, ρ, course
         scaled = self.constants.geometry_scale_max > 1.0  # one uniform for the scale
         roles = n if self.constants.hold_prob > 0.0 else 0  # one per ship for its role
-        draws = sampler + slow + overtaken + int(scaled) + roles
+        plain = int(self.constants.plain_prob > 0.0)  # one for plain or widened
+        draws = plain + sampler + slow + overtaken + int(scaled) + roles
         draws += 0 if self._file is None else 2 + n
         uniforms = self._rand(draws, self.num_envs)
         fields, ep, out = self._restart_fn(

@@ -84,6 +84,7 @@ class Constants(NamedTuple):
     hold_episode: bool  # hold_prob draws all ships but the first together, not each alone
     ring_slow_prob: float  # P(a ring ship but the first is slow, arriving at P with the rest)
     ring_overtaking_prob: float  # P(ring ship 1 sails slow ahead of the first on its course)
+    plain_prob: float  # P(a sampler episode is the default sampler's, none of the above)
     pid_kp: float  # the scripted "pid" ships' rudder law (the PID baseline's defaults)
     pid_kd: float  # s
 
@@ -395,9 +396,26 @@ def _overtaken_ring_ship(sample: dict, u: torch.Tensor, prob: float, cfg) -> dic
     return out
 
 
+def _plain_where(plain: torch.Tensor, base: dict, widened: dict) -> dict:
+    """The episodes of ``base`` where ``plain [B]``, of ``widened`` elsewhere (every field of
+    ``widened``; a base without roles has every ship learned and talking)."""
+    B, n = base["heading"].shape
+    roles = {
+        "scripted": torch.zeros(B, n, dtype=torch.long, device=plain.device),
+        "talks": torch.ones(B, n, dtype=torch.bool, device=plain.device),
+    }
+    out = {}
+    for key, value in widened.items():
+        where = plain.view(B, *([1] * (value.dim() - 1)))
+        out[key] = torch.where(where, base.get(key, roles.get(key)), value)
+    return out
+
+
 def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, file, draws):
-    """New episodes from ``uniforms [fleet_uniforms(n) (+ n) (+ 3) (+ 1) (+ n) (+ 2 + n), B]``
-    in the envs of ``mask [B]``: the sampler's, then with ``k.ring_slow_prob`` > 0 one per ship
+    """New episodes from ``uniforms [(1 +) fleet_uniforms(n) (+ n) (+ 3) (+ 1) (+ n) (+ 2 + n),
+    B]`` in the envs of ``mask [B]``: with ``k.plain_prob`` > 0 first one for whether the
+    episode is plain (the default sampler's: even ring bearings and none of the options
+    below), then the sampler's, then with ``k.ring_slow_prob`` > 0 one per ship
     for its speed, with ``k.ring_overtaking_prob`` > 0 three for ship 1's overtaken course,
     with ``k.geometry_scale_max`` > 1 one for the scale, with ``k.hold_prob``
     > 0 one per ship for its role (the first for all with ``k.hold_episode``); ``file``:
@@ -408,14 +426,20 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
     """
     B, n = fields.shape[1:]
     ep = dict(ep)
+    plain = None
+    if k.plain_prob > 0.0:
+        plain, uniforms = uniforms[0] < k.plain_prob, uniforms[1:]
     if k.fleet_sizes is None:
         n_sampler = fleet_uniforms(n)
-        sample = fleet_from_uniforms(cfg, n, speed, uniforms[:n_sampler])
+        sample = fleet_from_uniforms(cfg, n, speed, uniforms[:n_sampler], even=plain)
     else:
         n_sampler = mixed_fleet_uniforms(n)
-        sample = mixed_fleet_from_uniforms(cfg, n, k.fleet_sizes, speed, uniforms[:n_sampler])
+        sample = mixed_fleet_from_uniforms(
+            cfg, n, k.fleet_sizes, speed, uniforms[:n_sampler], even=plain
+        )
         present = sample.pop("present")
         sample["scripted"], sample["talks"] = torch.where(present, 0, ABSENT), present
+    base = sample
     if k.ring_slow_prob > 0.0:
         u_slow = uniforms[n_sampler : n_sampler + n].T
         sample = _slow_ring_ships(sample, u_slow, k.ring_slow_prob, cfg)
@@ -432,6 +456,8 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
         u_hold = u_hold[:, :1].expand_as(u_hold) if k.hold_episode else u_hold
         sample = _holding_targets(sample, u_hold, k.hold_prob)
         n_sampler += n
+    if plain is not None:
+        sample = _plain_where(plain, base, sample)
     if file is not None:
         sample = _file_episodes(file[0], uniforms[n_sampler:], file[1], file[2], sample)
         ep["case"] = torch.where(mask, sample["case"], ep["case"])

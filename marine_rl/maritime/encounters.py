@@ -167,13 +167,19 @@ def encounters_from_uniforms(cfg: EncounterConfig, speed: float, u: Tensor) -> d
 
 
 def _ring(
-    cfg: EncounterConfig, size: Tensor | int, n: int, speed: float, u: Tensor
+    cfg: EncounterConfig,
+    size: Tensor | int,
+    n: int,
+    speed: float,
+    u: Tensor,
+    even: Tensor | None = None,
 ) -> dict[str, Tensor]:
     """``n`` ship slots of a ring of ``size`` ships converging on P (:func:`sample_fleet`)
     from ``u [..., 2 + 3n]`` uniforms (draw-last); slots beyond ``size`` are filled but unused.
 
     ``cfg.ring_bearings``: ``even`` bearings 2π/size apart (± a third of that), or ``random``:
-    gaps of at least ``ring_min_gap_deg`` with the rest of the circle split at random."""
+    gaps of at least ``ring_min_gap_deg`` with the rest of the circle split at random;
+    ``even [...]`` (bool): even bearings there whatever ``cfg.ring_bearings``."""
     index = torch.arange(n, device=u.device, dtype=u.dtype)
     phi0, base_u = u[..., 0:1], u[..., 1:2]
     jitter_phi, jitter_r, jitter_psi = (
@@ -183,8 +189,9 @@ def _ring(
     )
     start = -math.pi + 2 * math.pi * phi0
     spacing = 2 * math.pi / (size if isinstance(size, int) else size.to(u.dtype).unsqueeze(-1))
+    phi_even = start + spacing * index + (2 * jitter_phi - 1) * (spacing / 3)
     if cfg.ring_bearings == "even":
-        phi = start + spacing * index + (2 * jitter_phi - 1) * (spacing / 3)
+        phi = phi_even
     else:
         used = index < (size if isinstance(size, int) else size.unsqueeze(-1))
         weight = torch.where(used, jitter_phi + 1e-3, 0.0)
@@ -192,6 +199,8 @@ def _ring(
         free = 2 * math.pi - gap_min * 2 * math.pi / spacing  # the circle less size minimum gaps
         gaps = gap_min + free * weight / weight.sum(-1, keepdim=True)
         phi = start + torch.cumsum(gaps, dim=-1) - gaps
+        if even is not None:
+            phi = torch.where(even.unsqueeze(-1), phi_even, phi)
     low, high = cfg.r1 + cfg.radius_jitter, cfg.r2 - cfg.radius_jitter
     base = low + (high - low) * base_u
     radius = base + (2 * jitter_r - 1) * cfg.radius_jitter
@@ -211,13 +220,14 @@ def _ring(
 
 
 def fleet_from_uniforms(
-    cfg: EncounterConfig, n_ships: int, speed: float, u: Tensor
+    cfg: EncounterConfig, n_ships: int, speed: float, u: Tensor, even: Tensor | None = None
 ) -> dict[str, Tensor]:
     """:func:`sample_fleet`'s episodes from ``u [fleet_uniforms(n_ships), ...]`` uniforms in
-    [0, 1): the fields of :class:`EncounterSample` as a dict (pure tensor code)."""
+    [0, 1): the fields of :class:`EncounterSample` as a dict (pure tensor code); ``even
+    [...]``: rings with even bearings there (:func:`_ring`)."""
     if n_ships == 2:
         return encounters_from_uniforms(cfg, speed, u)
-    out = _ring(cfg, n_ships, n_ships, speed, u.movedim(0, -1))
+    out = _ring(cfg, n_ships, n_ships, speed, u.movedim(0, -1), even)
     out["meeting_point"] = torch.zeros_like(out["position"][..., 0, :])
     out["encounter"] = torch.zeros_like(out["radius"][..., 0], dtype=torch.long)
     return out
@@ -245,17 +255,22 @@ def mixed_fleet_uniforms(n_max: int) -> int:
 
 
 def mixed_fleet_from_uniforms(
-    cfg: EncounterConfig, n_max: int, sizes: tuple[int, ...], speed: float, u: Tensor
+    cfg: EncounterConfig,
+    n_max: int,
+    sizes: tuple[int, ...],
+    speed: float,
+    u: Tensor,
+    even: Tensor | None = None,
 ) -> dict[str, Tensor]:
     """Episodes of N ships drawn uniformly from ``sizes`` in a fleet of width ``n_max``, from
     ``u [mixed_fleet_uniforms(n_max), ...]`` uniforms: N = 2 as :func:`encounters_from_uniforms`,
-    N > 2 as :func:`sample_fleet`'s ring (bearings 2π/N apart); ships N … n_max − 1 are absent,
-    sailing straight ``ABSENT_DISTANCE`` away and 1 km apart. The fields of
-    :class:`EncounterSample` and ``present [..., n_max]`` (bool)."""
+    N > 2 as :func:`sample_fleet`'s ring (``cfg.ring_bearings``; even where ``even [...]``);
+    ships N … n_max − 1 are absent, sailing straight ``ABSENT_DISTANCE`` away and 1 km apart.
+    The fields of :class:`EncounterSample` and ``present [..., n_max]`` (bool)."""
     choice = torch.tensor(sizes, device=u.device)
     size = choice[(u[0] * len(sizes)).long().clamp(max=len(sizes) - 1)]  # [...]
     pair = encounters_from_uniforms(cfg, speed, u[1 : 1 + ENCOUNTER_UNIFORMS])
-    ring = _ring(cfg, size, n_max, speed, u[1 + ENCOUNTER_UNIFORMS :].movedim(0, -1))
+    ring = _ring(cfg, size, n_max, speed, u[1 + ENCOUNTER_UNIFORMS :].movedim(0, -1), even)
     index = torch.arange(n_max, device=u.device, dtype=u.dtype)
     present = index < size.unsqueeze(-1)
     two = (size == 2).unsqueeze(-1)

@@ -214,6 +214,58 @@ def test_ring_overtaking_prob_puts_ship_1_slow_ahead_of_the_first_on_its_course(
     )
 
 
+WIDENED = {
+    "ring_bearings": "random",
+    "ring_min_gap_deg": 8.0,
+    "ring_slow_prob": 0.5,
+    "ring_overtaking_prob": 0.5,
+    "geometry_scale_max": 2.4,
+    "hold_prob": 0.5,
+    "hold_scope": "episode",
+}
+
+
+def _reset_on(env, uniforms: torch.Tensor):
+    """``env`` reset with ``uniforms [draws, B]`` for its episodes (in place of its generator's)."""
+    env._rand = lambda *shape: uniforms[: shape[0]]
+    env.reset()
+    return {
+        "state": env.ship_state.clone(),
+        "goal": env.goal.clone(),
+        "rev_limit": env.rev_limit.clone(),
+        "scripted": env.scripted.clone(),
+        "talks": env.talks.clone(),
+    }
+
+
+@pytest.mark.parametrize("kwargs", [{"n_ships": 4}, {"n_ships": 6, "fleet_sizes": [2, 4, 6]}])
+def test_plain_prob_draws_that_share_of_the_episodes_from_the_default_sampler(kwargs):
+    """scenario.plain_prob: the first uniform of an episode below p makes it exactly the
+    default sampler's episode (even bearings, scale 1, all learned and at speed) from the same
+    sampler uniforms; above p, exactly the widened sampler's; at p = 0 no uniform is drawn."""
+    B, p = 400, 0.3
+    g = torch.Generator().manual_seed(5)
+    plain_env = ShipCollisionEnv(B, seed=0, plain_prob=p, **WIDENED, **kwargs)
+    widened_env = ShipCollisionEnv(B, seed=0, **WIDENED, **kwargs)
+    default_env = ShipCollisionEnv(B, seed=0, **kwargs)
+    first = torch.rand(1, B, generator=g)
+    rest = torch.rand(64, B, generator=g)  # the sampler's, then the widening options'
+    mixed = _reset_on(plain_env, torch.cat((first, rest)))
+    widened = _reset_on(widened_env, rest)
+    default = _reset_on(default_env, rest)
+    plain = first[0] < p
+    assert 0 < int(plain.sum()) < B
+    for key, value in mixed.items():
+        torch.testing.assert_close(value[plain], default[key][plain], msg=key)
+        torch.testing.assert_close(value[~plain], widened[key][~plain], msg=key)
+    # the widened episodes differ from the default ones (slow, scaled, holding, random bearings)
+    assert not torch.allclose(widened["state"][~plain], default["state"][~plain])
+    assert bool((widened["scripted"][~plain] == 1).any())
+    assert not bool((default["scripted"] == 1).any())
+    with pytest.raises(ConfigError, match=r"scenario\.plain_prob=1\.5 is out of range"):
+        ShipCollisionEnv(B, plain_prob=1.5, **kwargs)
+
+
 # ---- partial resets ------------------------------------------------------------------------------
 @pytest.mark.parametrize("n_ships", [2, 3])
 def test_partial_reset_changes_only_reset_envs(n_ships):
