@@ -157,5 +157,7 @@ def test_bad_input_is_refused_in_one_line(workdir, module, args, field):
     assert "Traceback" not in out.stderr
     assert len(lines) == 1, out.stderr
     assert field in lines[0], lines[0]
-    assert wall < 20.0  # refused after imports (torch + torchrl: 5-9 s on 2 cores), no work
+    # refused after imports (torch + torchrl: 5-9 s on 2 cores) and, for the memory check, one
+    # env step's spec (11 s for 1000 ships); two test workers share the cores: no training
+    assert wall < 40.0
     assert snapshot(workdir, MODEL) == before
