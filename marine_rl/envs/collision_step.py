@@ -24,11 +24,17 @@ from marine_rl.maritime.encounters import (
     fleet_uniforms,
     mixed_fleet_from_uniforms,
     mixed_fleet_uniforms,
-    overtaking_goal_beyond,
     scale_about_meeting_point,
 )
 from marine_rl.maritime.scenario_file import ROLES
 from marine_rl.maritime.sensing import Sensing, sense
+from marine_rl.maritime.widening import (
+    ABSENT,
+    holding_targets,
+    overtaken_ring_ship,
+    plain_where,
+    slow_ring_ships,
+)
 
 #: The episode state of the scenario (env attributes, [B, ...]), what the pure step functions
 #: read and return.
@@ -51,7 +57,6 @@ EPISODE_FIELDS = (
 )
 
 HOLD, PID = ROLES["hold"], ROLES["pid"]
-ABSENT = 3  # a ship not in this episode's fleet (scenario.fleet_sizes)
 
 
 class Constants(NamedTuple):
@@ -315,102 +320,6 @@ def _file_episodes(cases: dict, u: torch.Tensor, fraction: float, jitter: float,
     return {**sample, **merged}
 
 
-def _holding_targets(sample: dict, u: torch.Tensor, prob: float) -> dict:
-    """``sample`` with every present ship but the first made a ``hold`` ship (course and speed
-    held, silent) where ``u [B, n]`` < ``prob``."""
-    B, n = sample["heading"].shape
-    learned = torch.zeros(B, n, dtype=torch.long, device=u.device)
-    scripted = sample.get("scripted", learned)
-    talks = sample.get("talks", torch.ones(B, n, dtype=torch.bool, device=u.device))
-    target = torch.arange(n, device=u.device) >= 1
-    hold = (u < prob) & target & (scripted == 0)
-    return {**sample, "scripted": torch.where(hold, HOLD, scripted), "talks": talks & ~hold}
-
-
-def _slow_ring_ships(sample: dict, u: torch.Tensor, prob: float, cfg) -> dict:
-    """``sample`` (P at the origin) with each ship but the first of a ring episode (more than
-    two ships present) made slow where ``u [B, n]`` < ``prob``: speed and revolutions × ρ,
-    ρ = ρ_min + (ρ_max − ρ_min)·u/prob from ``cfg.overtaken_speed_ratio_min/max``, its start
-    ρ times as far from P on the same bearing (it reaches P with the others, Imazu's slow
-    targets), its goal still ``cfg.goal_distance`` beyond P."""
-    B, n = sample["heading"].shape
-    scripted = sample.get("scripted", torch.zeros(B, n, dtype=torch.long, device=u.device))
-    ring = (scripted != ABSENT).sum(-1, keepdim=True) > 2
-    target = torch.arange(n, device=u.device) >= 1
-    slow = (u < prob) & target & ring & (scripted != ABSENT)
-    low, high = cfg.overtaken_speed_ratio_min, cfg.overtaken_speed_ratio_max
-    ratio = torch.where(slow, low + (high - low) * u / prob, 1.0)
-    beyond = cfg.goal_distance * colregs.heading_vector(sample["heading"])
-    return {
-        **sample,
-        "position": sample["position"] * ratio.unsqueeze(-1),
-        "goal": (sample["goal"] - beyond) * ratio.unsqueeze(-1) + beyond,
-        "radius": sample["radius"] * ratio,
-        "speed": sample["speed"] * ratio,
-        "rev_fraction": sample["rev_fraction"] * ratio,
-    }
-
-
-def _overtaken_ring_ship(sample: dict, u: torch.Tensor, prob: float, cfg) -> dict:
-    """``sample`` (P at the origin) with ship 1 of a ring episode (more than two ships
-    present) moved ahead of the first ship where ``u[:, 0]`` < ``prob`` (``u [B, 3]``): on the
-    first ship's bearing turned by δ = ±``cfg.overtaking_course_jitter_deg``·(2u₂ − 1) about
-    P, heading the first ship's + δ, speed and revolutions × ρ = ρ_min + (ρ_max − ρ_min)·u₁
-    (``cfg.overtaken_speed_ratio_min/max``) and ρ times as far from P, so that the first ship
-    comes up on it from astern as both reach P with the rest; goals as the two-ship
-    overtaking's: ρ·``goal_distance`` beyond P for ship 1, and with ``overtaking_goal_gap`` the
-    first ship's that far beyond it (at least ``goal_distance``)."""
-    B, n = sample["heading"].shape
-    present = sample.get("scripted", torch.zeros(B, n, dtype=torch.long, device=u.device)) != ABSENT
-    move = (u[:, :1] < prob) & (present.sum(-1, keepdim=True) > 2)  # [B, 1]
-    low, high = cfg.overtaken_speed_ratio_min, cfg.overtaken_speed_ratio_max
-    rho = low + (high - low) * u[:, 1]
-    delta = math.radians(cfg.overtaking_course_jitter_deg) * (2 * u[:, 2] - 1)
-    r0, psi0 = sample["radius"][:, 0], sample["heading"][:, 0]
-    bearing = torch.atan2(sample["position"][:, 0, 1], sample["position"][:, 0, 0]) + delta
-    heading1 = colregs.wrap_to_pi(psi0 + delta)
-    goal0 = sample["goal"][:, 0]
-    if cfg.overtaking_goal_gap is not None:  # the first ship's goal past the overtaken one's
-        beyond = overtaking_goal_beyond(cfg, rho)
-        goal0 = sample["position"][:, 0] + (r0 + beyond).unsqueeze(-1) * colregs.heading_vector(
-            psi0
-        )
-    position1 = (rho * r0).unsqueeze(-1) * colregs.heading_vector(bearing)
-    goal1 = position1 + (rho * (r0 + cfg.goal_distance)).unsqueeze(-1) * colregs.heading_vector(
-        heading1
-    )
-    new = {  # ships 0 and 1 where moved: [B, 2, ...]
-        "position": (sample["position"][:, 0], position1),
-        "heading": (psi0, heading1),
-        "radius": (r0, rho * r0),
-        "speed": (sample["speed"][:, 0], sample["speed"][:, 0] * rho),
-        "rev_fraction": (sample["rev_fraction"][:, 0], sample["rev_fraction"][:, 0] * rho),
-        "goal": (goal0, goal1),
-    }
-    out = dict(sample)
-    for key, (first, second) in new.items():
-        head = torch.stack((first, second), dim=1)
-        old = sample[key]
-        where = move.view(B, 1, *([1] * (old.dim() - 2)))
-        out[key] = torch.cat((torch.where(where, head, old[:, :2]), old[:, 2:]), dim=1)
-    return out
-
-
-def _plain_where(plain: torch.Tensor, base: dict, widened: dict) -> dict:
-    """The episodes of ``base`` where ``plain [B]``, of ``widened`` elsewhere (every field of
-    ``widened``; a base without roles has every ship learned and talking)."""
-    B, n = base["heading"].shape
-    roles = {
-        "scripted": torch.zeros(B, n, dtype=torch.long, device=plain.device),
-        "talks": torch.ones(B, n, dtype=torch.bool, device=plain.device),
-    }
-    out = {}
-    for key, value in widened.items():
-        where = plain.view(B, *([1] * (value.dim() - 1)))
-        out[key] = torch.where(where, base.get(key, roles.get(key)), value)
-    return out
-
-
 def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, file, draws):
     """New episodes from ``uniforms [(1 +) fleet_uniforms(n) (+ n) (+ 3) (+ 1) (+ n) (+ 2 + n),
     B]`` in the envs of ``mask [B]``: with ``k.plain_prob`` > 0 first one for whether the
@@ -442,11 +351,11 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
     base = sample
     if k.ring_slow_prob > 0.0:
         u_slow = uniforms[n_sampler : n_sampler + n].T
-        sample = _slow_ring_ships(sample, u_slow, k.ring_slow_prob, cfg)
+        sample = slow_ring_ships(sample, u_slow, k.ring_slow_prob, cfg)
         n_sampler += n
     if k.ring_overtaking_prob > 0.0:
         u_ahead = uniforms[n_sampler : n_sampler + 3].T
-        sample = _overtaken_ring_ship(sample, u_ahead, k.ring_overtaking_prob, cfg)
+        sample = overtaken_ring_ship(sample, u_ahead, k.ring_overtaking_prob, cfg)
         n_sampler += 3
     if k.geometry_scale_max > 1.0:
         sample = scale_about_meeting_point(sample, uniforms[n_sampler], k.geometry_scale_max)
@@ -454,10 +363,10 @@ def restart(k: Constants, cfg, speed: float, uniforms, mask, fields, ep: dict, f
     if k.hold_prob > 0.0:
         u_hold = uniforms[n_sampler : n_sampler + n].T
         u_hold = u_hold[:, :1].expand_as(u_hold) if k.hold_episode else u_hold
-        sample = _holding_targets(sample, u_hold, k.hold_prob)
+        sample = holding_targets(sample, u_hold, k.hold_prob)
         n_sampler += n
     if plain is not None:
-        sample = _plain_where(plain, base, sample)
+        sample = plain_where(plain, base, sample)
     if file is not None:
         sample = _file_episodes(file[0], uniforms[n_sampler:], file[1], file[2], sample)
         ep["case"] = torch.where(mask, sample["case"], ep["case"])
